@@ -1,0 +1,13 @@
+"""Session-wide test setup.
+
+Runs at import, before any test module imports rclpy, so every node created in this session
+(in-process or in a child process, which inherits ``os.environ``) uses a random DDS domain
+confined to this host: parallel runs and other machines on the network cannot cross-talk.
+"""
+
+import os
+import random
+
+# Domains 1..101 keep clear of domain 0 (the default) and of the ports of the top domains.
+os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(1, 101))
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'

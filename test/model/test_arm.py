@@ -1,0 +1,329 @@
+"""Arm kinematics (Eqs. 2-8): closure, rates against finite differences, Fig. 3b, errors."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from umlm_ros.model import ArmKinematics, KinematicsError, OutOfReachError, Topology
+from umlm_ros.model.planar import cross
+
+STEP = 1e-6  # rad (or s) for central differences
+RTOL = 1e-6
+
+
+def _inner(interval, n, margin=1e-3):
+    low, high = interval
+    return np.linspace(low + margin, high - margin, n)
+
+
+def _lifting_grid(arm, n=20001):
+    return arm.solve_lifting(_inner(arm.lifting_interval(), n))
+
+
+def _grasp_poses(arm, n=2001):
+    """Topology 2 at several held theta0 across the lifting range."""
+    low, high = arm.lifting_interval()
+    # Near the rocker's extremes the grasp interval shrinks to nothing (theta2 reaches 0 or pi).
+    theta0s = arm.solve_lifting(np.linspace(low, high, 11)[1:-1]).theta0
+    return [(t0, arm.solve_grasping(_inner(arm.grasping_interval(t0), n), t0)) for t0 in theta0s]
+
+
+def _close(actual, expected):
+    scale = np.maximum(np.abs(expected), 1.0)
+    return np.max(np.abs(actual - expected) / scale)
+
+
+# --------------------------------------------------------------------------- closure
+def test_lifting_loop_closes_on_a_dense_grid(arm):
+    pose = _lifting_grid(arm)
+    assert np.max(np.abs(arm.loop_residual(pose))) <= 1e-9
+
+
+def test_lifting_loop_closes_with_the_slider_at_its_right_stop(arm, params):
+    theta4 = params.arm.theta4_right_stop
+    pose = arm.solve_lifting(_inner(arm.lifting_interval(theta4), 20001), theta4)
+    assert np.max(np.abs(arm.loop_residual(pose))) <= 1e-9
+
+
+def test_grasping_loop_closes_on_dense_grids(arm):
+    for _, pose in _grasp_poses(arm):
+        assert np.max(np.abs(arm.loop_residual(pose))) <= 1e-9
+
+
+def test_scalar_input_gives_scalar_output(arm):
+    pose = arm.solve_lifting(2.0)
+    assert np.ndim(pose.theta0) == 0 and np.ndim(pose.theta2) == 0
+
+
+def test_theta1_is_wrapped_into_the_interval(arm):
+    theta1 = np.array([1.5, 2.5, 3.5])
+    np.testing.assert_allclose(
+        arm.solve_lifting(theta1 + 2 * math.pi).theta0, arm.solve_lifting(theta1).theta0
+    )
+
+
+# --------------------------------------------------------------------------- rates
+def _fd_lifting(arm, theta1, theta4=None):
+    plus = arm.solve_lifting(theta1 + STEP, theta4)
+    minus = arm.solve_lifting(theta1 - STEP, theta4)
+    return (plus.theta0 - minus.theta0) / (2 * STEP), (plus.theta2 - minus.theta2) / (2 * STEP)
+
+
+def test_lifting_velocities_match_finite_differences(arm):
+    theta1 = _inner(arm.lifting_interval(), 500, 1e-2)
+    rates = arm.velocities(arm.solve_lifting(theta1), 1.0, Topology.LIFTING)
+    d_theta0, d_theta2 = _fd_lifting(arm, theta1)
+    assert _close(rates.omega0, d_theta0) <= RTOL
+    assert _close(rates.omega2, d_theta2) <= RTOL
+    assert np.all(rates.omega4 == 0.0)
+
+
+def test_grasping_velocities_match_finite_differences(arm):
+    for theta0, _ in _grasp_poses(arm, 3):
+        theta1 = _inner(arm.grasping_interval(theta0), 300, 1e-2)
+        rates = arm.velocities(arm.solve_grasping(theta1, theta0), 1.0, Topology.GRASPING)
+        plus = arm.solve_grasping(theta1 + STEP, theta0)
+        minus = arm.solve_grasping(theta1 - STEP, theta0)
+        assert _close(rates.omega4, (plus.theta4 - minus.theta4) / (2 * STEP)) <= RTOL
+        assert _close(rates.omega2, (plus.theta2 - minus.theta2) / (2 * STEP)) <= RTOL
+        assert np.all(rates.omega0 == 0.0)
+
+
+def test_velocities_scale_with_omega1(arm):
+    pose = arm.solve_lifting(_inner(arm.lifting_interval(), 50))
+    one = arm.velocities(pose, 1.0, Topology.LIFTING)
+    three = arm.velocities(pose, -3.0, Topology.LIFTING)
+    np.testing.assert_allclose(three.omega0, -3.0 * one.omega0)
+
+
+def _acceleration_fd(arm, topology, theta1, omega1, beta1, theta0=None):
+    """Second derivative in time of the solved angles along theta1(t) = t1 + w1 t + b1 t^2/2."""
+
+    def solve(t):
+        angle = theta1 + omega1 * t + 0.5 * beta1 * t**2
+        if topology == Topology.LIFTING:
+            return arm.solve_lifting(angle)
+        return arm.solve_grasping(angle, theta0)
+
+    step = 1e-4
+    plus, mid, minus = solve(step), solve(0.0), solve(-step)
+    if topology == Topology.LIFTING:
+        return (plus.theta0 - 2 * mid.theta0 + minus.theta0) / step**2, (
+            plus.theta2 - 2 * mid.theta2 + minus.theta2
+        ) / step**2
+    return (plus.theta4 - 2 * mid.theta4 + minus.theta4) / step**2, (
+        plus.theta2 - 2 * mid.theta2 + minus.theta2
+    ) / step**2
+
+
+@pytest.mark.parametrize("beta1", [0.0, 0.7])
+def test_lifting_accelerations_match_finite_differences(arm, beta1):
+    theta1 = _inner(arm.lifting_interval(), 200, 5e-2)
+    omega1 = 0.8
+    pose = arm.solve_lifting(theta1)
+    rates = arm.velocities(pose, omega1, Topology.LIFTING)
+    acc = arm.accelerations(pose, rates, Topology.LIFTING, beta1)
+    fd0, fd2 = _acceleration_fd(arm, Topology.LIFTING, theta1, omega1, beta1)
+    # Second differences with a 1e-4 step carry ~1e-8 of rounding and truncation.
+    assert _close(acc.beta0, fd0) <= 1e-5
+    assert _close(acc.beta2, fd2) <= 1e-5
+
+
+@pytest.mark.parametrize("beta1", [0.0, -0.4])
+def test_grasping_accelerations_match_finite_differences(arm, pregrasp_theta0, beta1):
+    theta1 = _inner(arm.grasping_interval(pregrasp_theta0), 200, 5e-2)
+    omega1 = -1.2
+    pose = arm.solve_grasping(theta1, pregrasp_theta0)
+    rates = arm.velocities(pose, omega1, Topology.GRASPING)
+    acc = arm.accelerations(pose, rates, Topology.GRASPING, beta1)
+    fd4, fd2 = _acceleration_fd(arm, Topology.GRASPING, theta1, omega1, beta1, pregrasp_theta0)
+    assert _close(acc.beta4, fd4) <= 1e-5
+    assert _close(acc.beta2, fd2) <= 1e-5
+
+
+def test_slider_velocity_and_acceleration_match_finite_differences(arm, params):
+    theta4 = np.linspace(params.arm.theta4_right_stop, params.arm.theta4_left_stop, 300)
+    omega4, beta4 = -0.9, 0.3
+
+    def l6(t):
+        return arm.slider_position(theta4 + omega4 * t + 0.5 * beta4 * t**2)
+
+    velocity = arm.slider_velocity(theta4, omega4)
+    acceleration = arm.slider_acceleration(theta4, omega4, beta4)
+    fd_velocity = (l6(STEP) - l6(-STEP)) / (2 * STEP)
+    step = 1e-4
+    fd_acceleration = (l6(step) - 2 * l6(0.0) + l6(-step)) / step**2
+    assert _close(velocity, fd_velocity) <= RTOL
+    assert _close(acceleration, fd_acceleration) <= 1e-5
+
+
+def test_slider_travel_inverse_round_trips(arm, params):
+    theta4 = np.linspace(params.arm.theta4_right_stop, params.arm.theta4_left_stop, 101)
+    back = arm.theta4_from_slider_travel(arm.slider_travel(theta4))
+    np.testing.assert_allclose(back, theta4, atol=1e-9)
+
+
+# --------------------------------------------------------------------------- Fig. 3b
+def test_descending_theta0_falls_as_theta1_rises(arm):
+    """Topology 1: motor counter-clockwise (theta1 up) lowers the arm (theta0 down)."""
+    pose = _lifting_grid(arm, 5001)
+    assert np.all(np.diff(pose.theta0) < 0.0)
+    assert np.all(pose.theta4 == arm.geometry.theta4_left_stop)
+
+
+def test_grasping_holds_theta0_and_theta4_falls_with_theta1(arm, pregrasp_theta0):
+    """Topology 2: theta1 down moves the slider and closes the gripper (theta4 down)."""
+    theta1 = _inner(arm.grasping_interval(pregrasp_theta0), 2001, 0.0)[::-1]
+    pose = arm.solve_grasping(theta1, pregrasp_theta0)
+    assert np.all(pose.theta0 == pregrasp_theta0)
+    assert np.all(np.diff(pose.theta4) < 0.0)
+    assert np.all(np.diff(arm.slider_travel(pose.theta4)) > 0.0)
+
+
+def test_slider_travel_is_monotonic_in_theta4_between_the_stops(arm, params):
+    theta4 = np.linspace(params.arm.theta4_right_stop, params.arm.theta4_left_stop, 2001)
+    travel = arm.slider_travel(theta4)
+    assert np.all(np.diff(travel) < 0.0)
+    assert travel[-1] == pytest.approx(0.0, abs=1e-15)
+    assert travel[0] == pytest.approx(arm.slider_stroke)
+
+
+def test_lifting_after_the_lock_raises_the_arm(arm, params, pregrasp_theta0):
+    """After the slider locks, theta1 falling lifts the arm (theta0 rising), Fig. 3b v."""
+    lock = arm.grasping_interval(pregrasp_theta0)[0]
+    theta1 = np.linspace(lock, lock - 0.5, 200)
+    pose = arm.solve_lifting(theta1, params.arm.theta4_right_stop)
+    assert pose.theta0[0] == pytest.approx(pregrasp_theta0, abs=1e-9)
+    assert np.all(np.diff(pose.theta0) > 0.0)
+
+
+def test_topologies_join_continuously(arm, params, pregrasp_theta0):
+    """The pre-grasp pose is the same configuration in both topologies."""
+    theta1 = math.radians(153.8)
+    lifting = arm.solve_lifting(theta1)
+    grasping = arm.solve_grasping(theta1, pregrasp_theta0)
+    assert float(grasping.theta4) == pytest.approx(params.arm.theta4_left_stop, abs=1e-9)
+    assert float(grasping.theta2) == pytest.approx(float(lifting.theta2), abs=1e-9)
+    low, high = arm.grasping_interval(pregrasp_theta0)
+    assert high == pytest.approx(theta1, abs=1e-9)  # theta4 = left stop at the upper end
+
+
+# (theta1 deg, expected theta0 deg) from ../shared/notes/paper-errata.md (l7 = l8 = 200 mm).
+@pytest.mark.parametrize(("theta1", "theta0"), [(56.0, 85.9), (153.8, 56.3), (251.5, 43.6)])
+def test_errata_geometry_numbers_are_reproduced(arm, theta1, theta0):
+    pose = arm.solve_lifting(math.radians(theta1))
+    assert math.degrees(float(pose.theta0)) == pytest.approx(theta0, abs=0.06)
+
+
+def test_slider_numbers_match_the_errata(arm):
+    assert math.degrees(arm.slider_toggle_theta4) == pytest.approx(9.27, abs=0.005)
+    assert float(arm.slider_position(arm.slider_toggle_theta4)) == pytest.approx(0.3553, abs=5e-5)
+    stroke = arm.slider_travel(math.radians(12.3))
+    assert float(stroke) == pytest.approx(0.0412, abs=5e-5)
+
+
+def test_lifting_interval_ends_at_the_rocker_extreme_and_the_dead_point(arm):
+    low, high = arm.lifting_interval()
+    assert math.degrees(low) == pytest.approx(55.908, abs=1e-3)
+    assert math.degrees(high) == pytest.approx(276.686, abs=1e-3)
+    ends = arm.solve_lifting(np.array([low, high]))
+    # Low end: crank and coupler aligned (theta2 = pi), theta0 at its maximum.
+    assert float(ends.theta2[0]) == pytest.approx(math.pi, abs=1e-6)
+    # High end: coupler and rocker aligned (B, C, G collinear), the crank's dead point.
+    points = arm.points(ends)
+    coupler = points["C"][1] - points["B"][1]
+    rocker = points["C"][1] - points["G"][1]
+    sine = cross(coupler, rocker) / np.linalg.norm(coupler) / np.linalg.norm(rocker)
+    assert abs(float(sine)) < 1e-4
+
+
+# --------------------------------------------------------------------------- errors
+def test_theta1_outside_the_lifting_interval_raises_with_the_interval(arm):
+    with pytest.raises(
+        OutOfReachError, match=r"theta1 = 5\.5 rad .* outside the reachable interval \[0\.9757"
+    ) as raised:
+        arm.solve_lifting(np.array([2.0, 5.5, 2.1]))
+    assert raised.value.interval == pytest.approx(arm.lifting_interval())
+    assert "deg" in str(raised.value)
+
+
+def test_theta1_outside_the_grasping_interval_names_the_slider_stops(arm, pregrasp_theta0):
+    with pytest.raises(OutOfReachError, match=r"topology 2 at theta0 = 56\.3"):
+        arm.solve_grasping(math.radians(100.0), pregrasp_theta0)
+
+
+def test_nan_theta1_raises_instead_of_returning_nan(arm):
+    with pytest.raises(OutOfReachError, match="theta1 = nan"):
+        arm.solve_lifting(float("nan"))
+
+
+def test_theta4_beyond_the_toggle_raises(arm):
+    with pytest.raises(OutOfReachError, match=r"theta4 = .* slider crank"):
+        arm.slider_position(math.radians(5.0))
+
+
+def test_right_stop_past_the_toggle_is_refused(params):
+    geometry = replace(params.arm, theta4_right_stop=math.radians(8.0))
+    with pytest.raises(KinematicsError, match=r"arm\.theta4_right_stop = 8\.000 deg"):
+        ArmKinematics(geometry)
+
+
+def test_unassemblable_arm_is_refused(params):
+    geometry = replace(params.arm, l0=1.9)  # G beyond the reach of crank and coupler
+    with pytest.raises(KinematicsError, match="cannot be assembled"):
+        ArmKinematics(geometry)
+
+
+# --------------------------------------------------------------------------- properties
+@settings(max_examples=200, deadline=None)
+@given(fraction=st.floats(0.001, 0.999), omega1=st.floats(-3.0, 3.0))
+def test_property_lifting_closure_and_velocity(arm, fraction, omega1):
+    low, high = arm.lifting_interval()
+    theta1 = low + fraction * (high - low)
+    pose = arm.solve_lifting(theta1)
+    assert np.max(np.abs(arm.loop_residual(pose))) <= 1e-9
+    rates = arm.velocities(pose, omega1, Topology.LIFTING)
+    fd0, _ = _fd_lifting(arm, theta1)
+    assert float(rates.omega0) == pytest.approx(omega1 * float(fd0), rel=1e-5, abs=1e-8)
+
+
+@settings(max_examples=200, deadline=None)
+@given(pose_fraction=st.floats(0.01, 0.99), fraction=st.floats(0.001, 0.999))
+def test_property_grasping_closure_and_velocity(arm, pose_fraction, fraction):
+    low, high = arm.lifting_interval()
+    theta0 = float(arm.solve_lifting(low + pose_fraction * (high - low)).theta0)
+    g_low, g_high = arm.grasping_interval(theta0)
+    if g_high - g_low < 10 * STEP:
+        return  # the rocker is at an extreme: no grasp motion to differentiate
+    theta1 = g_low + fraction * (g_high - g_low)
+    pose = arm.solve_grasping(theta1, theta0)
+    assert np.max(np.abs(arm.loop_residual(pose))) <= 1e-9
+    rates = arm.velocities(pose, 1.0, Topology.GRASPING)
+    plus = arm.solve_grasping(min(theta1 + STEP, g_high), theta0)
+    minus = arm.solve_grasping(max(theta1 - STEP, g_low), theta0)
+    span = min(theta1 + STEP, g_high) - max(theta1 - STEP, g_low)
+    assert float(rates.omega4) == pytest.approx(
+        float(plus.theta4 - minus.theta4) / span, rel=1e-4, abs=1e-7
+    )
+
+
+@settings(max_examples=60, deadline=None)
+@given(l7=st.floats(0.17, 0.26), l8=st.floats(0.15, 0.25), fraction=st.floats(0.01, 0.99))
+def test_property_closure_holds_for_other_valid_geometries(params, l7, l8, fraction):
+    """Wherever the geometry assembles, the closed-form solution closes the loop."""
+    try:
+        arm = ArmKinematics(replace(params.arm, l7=l7, l8=l8))
+    except KinematicsError:
+        return  # not assemblable at this geometry: refused with a message, as it should be
+    low, high = arm.lifting_interval()
+    pose = arm.solve_lifting(np.linspace(low, high, 200)[1:-1])
+    assert np.max(np.abs(arm.loop_residual(pose))) <= 1e-9
+    assert np.all(np.diff(pose.theta0) <= 0.0)
+    theta0 = float(arm.solve_lifting(low + fraction * (high - low)).theta0)
+    g_low, g_high = arm.grasping_interval(theta0)
+    grasp = arm.solve_grasping(np.linspace(g_low, g_high, 50), theta0)
+    assert np.max(np.abs(arm.loop_residual(grasp))) <= 1e-9

@@ -1,0 +1,66 @@
+"""The composed chain theta1 -> slider -> gripper input -> fingers, and the Fig. 3b sweep."""
+
+import math
+
+import numpy as np
+import pytest
+
+from umlm_ros.model import KinematicsError, loading_cycle_sweep
+
+
+def test_grasp_chain_maps_theta1_to_slider_h_and_fingers(kin, pregrasp_theta0):
+    low, high = kin.arm.grasping_interval(pregrasp_theta0)
+    state = kin.grasp(np.linspace(high, low, 101), pregrasp_theta0)
+    assert state.slider_travel[0] == pytest.approx(0.0, abs=1e-12)
+    assert state.slider_travel[-1] == pytest.approx(kin.arm.slider_stroke)
+    assert np.all(np.diff(state.slider_travel) > 0.0)
+    assert np.all(np.diff(state.alpha1_free) > 0.0)  # the fingers close
+
+
+def test_grasp_input_ratio_matches_finite_differences(kin, pregrasp_theta0):
+    low, high = kin.arm.grasping_interval(pregrasp_theta0)
+    theta1 = np.linspace(low + 1e-3, high - 1e-3, 300)
+    ratio = kin.grasp_input_ratio(kin.grasp(theta1, pregrasp_theta0))
+    step = 1e-6
+    plus = kin.grasp(theta1 + step, pregrasp_theta0).gripper.theta9
+    minus = kin.grasp(theta1 - step, pregrasp_theta0).gripper.theta9
+    fd = (plus - minus) / (2 * step)
+    np.testing.assert_allclose(ratio, fd, rtol=1e-6)
+    assert np.all(ratio < 0.0)  # theta1 falling closes the gripper
+
+
+@pytest.fixture(scope="module")
+def sweep(kin, pregrasp_theta1):
+    """The demo's cycle: home 60 deg, pre-grasp 153.8 deg, lift to 90 deg."""
+    return loading_cycle_sweep(kin, math.radians(60.0), pregrasp_theta1, math.radians(90.0))
+
+
+def test_cycle_sweep_has_the_three_phases_of_fig_3b(sweep, kin, params):
+    descend, grasp, lift = (sweep.phase == k for k in range(3))
+    assert np.all(np.diff(sweep.theta0[descend]) < 0.0)  # i: the arm descends
+    assert np.all(np.diff(sweep.theta1[descend]) > 0.0)  # motor counter-clockwise
+    assert np.ptp(sweep.theta0[grasp]) == 0.0  # ii-iv: theta0 held
+    assert np.all(np.diff(sweep.theta4[grasp]) < 0.0)  # theta4 falls: the slider moves
+    assert np.all(np.diff(sweep.theta1[grasp]) < 0.0)  # motor clockwise
+    assert np.all(np.diff(sweep.theta0[lift]) > 0.0)  # v: the arm lifts
+    assert np.all(sweep.theta4[lift] == params.arm.theta4_right_stop)
+    assert sweep.slider_travel[lift] == pytest.approx(kin.arm.slider_stroke)
+
+
+def test_cycle_sweep_is_continuous_at_the_switches(sweep):
+    for name in ("theta0", "theta1", "theta4", "slider_travel"):
+        jumps = np.abs(np.diff(getattr(sweep, name)))
+        assert np.max(jumps) < 0.02, name
+
+
+def test_cycle_sweep_time_follows_constant_motor_speed(sweep):
+    speed = np.abs(np.diff(sweep.theta1)) / np.maximum(np.diff(sweep.time), 1e-300)
+    moving = np.diff(sweep.time) > 0
+    np.testing.assert_allclose(speed[moving], 0.5)
+
+
+def test_cycle_sweep_refuses_a_lift_that_does_not_start_below_the_lock(kin, pregrasp_theta1):
+    with pytest.raises(KinematicsError, match="lift_theta1 = 130.000 deg must be below"):
+        loading_cycle_sweep(kin, math.radians(60.0), pregrasp_theta1, math.radians(130.0))
+    with pytest.raises(KinematicsError, match="descending needs theta1 to rise"):
+        loading_cycle_sweep(kin, pregrasp_theta1, math.radians(60.0), math.radians(90.0))

@@ -1,0 +1,1 @@
+"""UMLM mechanism: model, simulation and ROS 2 nodes."""

@@ -1,0 +1,73 @@
+"""Pure-numpy model of the UMLM: parameters, closed-loop kinematics, errors.
+
+No ROS, no MuJoCo (test/test_layering.py keeps it so). Typical notebook use::
+
+    from umlm_ros.model import UMLMKinematics, load_parameters
+    kin = UMLMKinematics(load_parameters())           # config/umlm.yaml, group B
+    pose = kin.arm.solve_lifting(np.radians([60, 120, 150]))
+    state = kin.grasp(np.radians(140), float(pose.theta0[-1]))
+
+All quantities are SI (m, rad, N, N*m); docs/model.md lists the equations as implemented.
+"""
+
+from umlm_ros.model.arm import (
+    ArmAccelerations,
+    ArmKinematics,
+    ArmPose,
+    ArmRates,
+    Topology,
+    arm_direction,
+)
+from umlm_ros.model.errors import KinematicsError, ModelError, OutOfReachError, ParameterError
+from umlm_ros.model.gripper import (
+    FingerKinematics,
+    FingerLinkage,
+    GripperInputKinematics,
+    GripperInputRates,
+    GripperInputState,
+    link_direction,
+)
+from umlm_ros.model.kinematics import CycleSweep, GraspState, UMLMKinematics, loading_cycle_sweep
+from umlm_ros.model.parameters import (
+    ArmGeometry,
+    Dynamics,
+    FingerGeometry,
+    GripperGroup,
+    GripperInput,
+    TestObjects,
+    UMLMParameters,
+    load_parameters,
+    parameters_from_dict,
+)
+
+__all__ = [
+    "ArmAccelerations",
+    "ArmGeometry",
+    "ArmKinematics",
+    "ArmPose",
+    "ArmRates",
+    "CycleSweep",
+    "Dynamics",
+    "FingerGeometry",
+    "FingerKinematics",
+    "FingerLinkage",
+    "GraspState",
+    "GripperGroup",
+    "GripperInput",
+    "GripperInputKinematics",
+    "GripperInputRates",
+    "GripperInputState",
+    "KinematicsError",
+    "ModelError",
+    "OutOfReachError",
+    "ParameterError",
+    "TestObjects",
+    "Topology",
+    "UMLMKinematics",
+    "UMLMParameters",
+    "arm_direction",
+    "link_direction",
+    "load_parameters",
+    "loading_cycle_sweep",
+    "parameters_from_dict",
+]
