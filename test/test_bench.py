@@ -1,0 +1,19 @@
+"""The benchmarks still run (tiny sizes, no timing assertions: figures belong in bench/)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+BENCH = Path(__file__).resolve().parents[1] / "bench"
+
+
+def test_kinematics_bench_runs_and_both_methods_agree():
+    result = subprocess.run(
+        [sys.executable, str(BENCH / "kinematics.py"), "--samples", "2000",
+         "--fsolve-samples", "50", "--repeats", "1"],
+        capture_output=True, text=True, timeout=120, check=True,
+    )
+    lines = result.stdout.splitlines()
+    assert any(line.startswith("ratio ours / fsolve:") for line in lines)
+    disagreement = float(lines[-1].split(":")[1].split()[0])
+    assert disagreement < 1e-9
