@@ -211,3 +211,23 @@ def test_property_finger_closure_and_transmission(params, alpha2, alpha3):
     fd3 = (finger.solve(alpha2, alpha3 + step).psi1 - finger.solve(alpha2, alpha3 - step).psi1)
     assert float(d3) == pytest.approx(float(fd3) / (2 * step), rel=1e-5)
     assert d2 > 0.0 and d3 > 0.0
+
+
+def test_gripper_input_transmits_well_over_the_stroke(gripper_input):
+    """docs/model.md states: bell crank >= 40 deg, drive coupler >= 30 deg for groups A, B."""
+    state = gripper_input.solve(np.linspace(0.0, gripper_input.slider_stroke, 2001))
+    angles = gripper_input.transmission_angles(state)
+    assert np.degrees(angles["bell_crank"].min()) >= 40.0
+    assert np.degrees(angles["drive"].min()) >= 30.0
+
+
+def test_finger_transmission_angles_stay_away_from_dead_points(finger):
+    """docs/model.md states >= 19 deg on [0, 60 deg]^2 and >= 36 deg on [0, 45 deg]^2 except
+    at N between l21 and l24 (>= 19 deg everywhere)."""
+    alpha2, alpha3 = _grid(finger, 121)
+    angles = finger.transmission_angles(finger.solve(alpha2, alpha3))
+    for name, value in angles.items():
+        assert np.degrees(value.min()) >= 19.0, name
+    inner = (alpha2 <= math.radians(45.0) + 1e-9) & (alpha3 <= math.radians(45.0) + 1e-9)
+    for name in ("K", "N_loop1", "S"):
+        assert np.degrees(angles[name][inner].min()) >= 36.0, name

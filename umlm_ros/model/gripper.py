@@ -39,6 +39,14 @@ from umlm_ros.model.errors import KinematicsError, OutOfReachError
 from umlm_ros.model.parameters import FingerGeometry, GripperGroup, GripperInput
 from umlm_ros.model.planar import FloatArray, circle_intersection, dot
 
+
+def transmission_angle(first: FloatArray, second: FloatArray) -> FloatArray:
+    """Return the acute angle between two links (rad): 0 at a dead point, pi/2 at best."""
+    cosine = dot(first, second) / (
+        np.linalg.norm(first, axis=-1) * np.linalg.norm(second, axis=-1)
+    )
+    return np.arcsin(np.sqrt(np.clip(1.0 - cosine**2, 0.0, 1.0)))
+
 # Assembly modes (planar.circle_intersection), chosen with the geometry in docs/model.md.
 BELL_CRANK_BRANCH = -1  # Q right of (slider pin -> bell-crank pivot)
 DRIVE_BRANCH = -1  # input-link midpoint right of (pusher pin -> left MCP)
@@ -201,6 +209,22 @@ class GripperInputKinematics:
         omega9 = drive[..., 1] * h_dot / dot(drive, tangent)
         return GripperInputRates(velocity, omega5, omega6, h_dot, omega9)
 
+    def transmission_angles(self, state: GripperInputState) -> dict[str, FloatArray]:
+        """Acute angles (rad) between the links meeting at each moving joint.
+
+        ``bell_crank``: coupler l11 against rocker l12 at their joint; ``drive``: coupler l15
+        against the input link l16 at its middle. Small values mean poor force transmission.
+        """
+        slider_pin = np.stack([np.zeros_like(state.l9), np.full_like(state.l9, self.geometry.l10)],
+                              axis=-1)
+        pivot = np.stack([state.l9, np.zeros_like(state.l9)], axis=-1)
+        joint = state.bell_crank_joint
+        middle = state.input_link_middle
+        return {
+            "bell_crank": transmission_angle(joint - slider_pin, joint - pivot),
+            "drive": transmission_angle(middle - state.drive_pin, middle - self.left_mcp),
+        }
+
     def pusher_points(self, state: GripperInputState) -> dict[str, FloatArray]:
         """Points of the cross-section in O3 (m): left/right MCP, drive pin, link middles."""
         mirror = np.array([-1.0, 1.0])
@@ -352,6 +376,20 @@ class FingerKinematics:
         kn = p["K"] - p["N"]
         dpsi1_dpsi2 = dot(kn, de_n) / dot(kn, g.l16 * link_direction_derivative(linkage.psi1))
         return dpsi1_dpsi2 * dpsi2_da2, dpsi1_dpsi2 * dpsi2_da3
+
+    def transmission_angles(self, linkage: FingerLinkage) -> dict[str, FloatArray]:
+        """Acute angles (rad) between the links meeting at each joint of the two loops.
+
+        ``K``: input l16 / coupler l23; ``N_loop1``: l23 / l21; ``N_loop2``: l21 / l24;
+        ``S``: l24 / l22. Each is 0 where its circle intersection degenerates.
+        """
+        p = linkage.points
+        return {
+            "K": transmission_angle(p["K"] - p["O"], p["N"] - p["K"]),
+            "N_loop1": transmission_angle(p["N"] - p["K"], p["N"] - p["M"]),
+            "N_loop2": transmission_angle(p["N"] - p["M"], p["S"] - p["N"]),
+            "S": transmission_angle(p["S"] - p["N"], p["S"] - p["R"]),
+        }
 
     def transmission_matrix(self, linkage: FingerLinkage) -> FloatArray:
         """T with (theta9_dot, alpha2_dot, alpha3_dot) = T (alpha1_dot, alpha2_dot, alpha3_dot).
