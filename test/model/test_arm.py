@@ -100,8 +100,17 @@ def test_velocities_scale_with_omega1(arm):
     np.testing.assert_allclose(three.omega0, -3.0 * one.omega0)
 
 
+def second_derivative(function, step=2e-3):
+    """Central second difference of function(t) at t = 0, Richardson-extrapolated (O(h^4))."""
+
+    def central(h):
+        return (function(h) - 2 * function(0.0) + function(-h)) / h**2
+
+    return (4 * central(step / 2) - central(step)) / 3
+
+
 def _acceleration_fd(arm, topology, theta1, omega1, beta1, theta0=None):
-    """Second derivative in time of the solved angles along theta1(t) = t1 + w1 t + b1 t^2/2."""
+    """Second time derivative of the solved angles along theta1(t) = t1 + w1 t + b1 t^2/2."""
 
     def solve(t):
         angle = theta1 + omega1 * t + 0.5 * beta1 * t**2
@@ -109,15 +118,11 @@ def _acceleration_fd(arm, topology, theta1, omega1, beta1, theta0=None):
             return arm.solve_lifting(angle)
         return arm.solve_grasping(angle, theta0)
 
-    step = 1e-4
-    plus, mid, minus = solve(step), solve(0.0), solve(-step)
-    if topology == Topology.LIFTING:
-        return (plus.theta0 - 2 * mid.theta0 + minus.theta0) / step**2, (
-            plus.theta2 - 2 * mid.theta2 + minus.theta2
-        ) / step**2
-    return (plus.theta4 - 2 * mid.theta4 + minus.theta4) / step**2, (
-        plus.theta2 - 2 * mid.theta2 + minus.theta2
-    ) / step**2
+    first = "theta0" if topology == Topology.LIFTING else "theta4"
+    return (
+        second_derivative(lambda t: getattr(solve(t), first)),
+        second_derivative(lambda t: solve(t).theta2),
+    )
 
 
 @pytest.mark.parametrize("beta1", [0.0, 0.7])
@@ -128,9 +133,8 @@ def test_lifting_accelerations_match_finite_differences(arm, beta1):
     rates = arm.velocities(pose, omega1, Topology.LIFTING)
     acc = arm.accelerations(pose, rates, Topology.LIFTING, beta1)
     fd0, fd2 = _acceleration_fd(arm, Topology.LIFTING, theta1, omega1, beta1)
-    # Second differences with a 1e-4 step carry ~1e-8 of rounding and truncation.
-    assert _close(acc.beta0, fd0) <= 1e-5
-    assert _close(acc.beta2, fd2) <= 1e-5
+    assert _close(acc.beta0, fd0) <= RTOL
+    assert _close(acc.beta2, fd2) <= RTOL
 
 
 @pytest.mark.parametrize("beta1", [0.0, -0.4])
@@ -141,8 +145,8 @@ def test_grasping_accelerations_match_finite_differences(arm, pregrasp_theta0, b
     rates = arm.velocities(pose, omega1, Topology.GRASPING)
     acc = arm.accelerations(pose, rates, Topology.GRASPING, beta1)
     fd4, fd2 = _acceleration_fd(arm, Topology.GRASPING, theta1, omega1, beta1, pregrasp_theta0)
-    assert _close(acc.beta4, fd4) <= 1e-5
-    assert _close(acc.beta2, fd2) <= 1e-5
+    assert _close(acc.beta4, fd4) <= RTOL
+    assert _close(acc.beta2, fd2) <= RTOL
 
 
 def test_slider_velocity_and_acceleration_match_finite_differences(arm, params):
@@ -155,10 +159,8 @@ def test_slider_velocity_and_acceleration_match_finite_differences(arm, params):
     velocity = arm.slider_velocity(theta4, omega4)
     acceleration = arm.slider_acceleration(theta4, omega4, beta4)
     fd_velocity = (l6(STEP) - l6(-STEP)) / (2 * STEP)
-    step = 1e-4
-    fd_acceleration = (l6(step) - 2 * l6(0.0) + l6(-step)) / step**2
     assert _close(velocity, fd_velocity) <= RTOL
-    assert _close(acceleration, fd_acceleration) <= 1e-5
+    assert _close(acceleration, second_derivative(l6)) <= RTOL
 
 
 def test_slider_travel_inverse_round_trips(arm, params):

@@ -17,11 +17,16 @@ def example(arm, pregrasp_theta0):
     return pose, arm.velocities(pose, 1.0, Topology.GRASPING)
 
 
-def _fd_beta4(arm, theta0, step=1e-4):
-    def theta4(t):
-        return float(arm.solve_grasping(THETA1 + t, theta0).theta4)
+def _fd_beta4(arm, theta0, step=2e-3):
+    """Richardson-extrapolated second difference of theta4 along theta1 = THETA1 + t."""
 
-    return (theta4(step) - 2 * theta4(0.0) + theta4(-step)) / step**2
+    def central(h):
+        def theta4(t):
+            return float(arm.solve_grasping(THETA1 + t, theta0).theta4)
+
+        return (theta4(h) - 2 * theta4(0.0) + theta4(-h)) / h**2
+
+    return (4 * central(step / 2) - central(step)) / 3
 
 
 def test_printed_eq5_disagrees_with_finite_differences(arm, pregrasp_theta0, example):
@@ -35,4 +40,4 @@ def test_corrected_eq5_agrees_with_finite_differences(arm, pregrasp_theta0, exam
     pose, rates = example
     ours = arm.accelerations(pose, rates, Topology.GRASPING)
     assert float(ours.beta4) == pytest.approx(-0.343, abs=0.005)
-    assert float(ours.beta4) == pytest.approx(_fd_beta4(arm, pregrasp_theta0), rel=1e-5)
+    assert float(ours.beta4) == pytest.approx(_fd_beta4(arm, pregrasp_theta0), rel=1e-6)
