@@ -36,6 +36,7 @@ from umlm_ros.model.parameters import (
     GripperInput,
     TestObjects,
     UMLMParameters,
+    VehicleMounting,
     load_parameters,
     parameters_from_dict,
 )
@@ -65,6 +66,7 @@ __all__ = [
     "Topology",
     "UMLMKinematics",
     "UMLMParameters",
+    "VehicleMounting",
     "arm_direction",
     "link_direction",
     "load_parameters",

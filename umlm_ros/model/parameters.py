@@ -179,6 +179,26 @@ class TestObjects:
 
 
 @dataclass(frozen=True)
+class VehicleMounting:
+    """Offsets of the arm on its vehicle in the planner's Eq. 20, m.
+
+    Eq. 20 places the end effector at distance l8 + l6 + l9 + l_ofs from the arm pivot G,
+    along the arm, with G at height h_base + l0 and at -x_veh - x_ofs horizontally in the
+    object's frame O4.
+    """
+
+    h_base: float = _param(
+        "m", 0.0, 3.0, "assumption", "height h_base of joint A (frame O1) above the ground"
+    )
+    x_ofs: float = _param(
+        "m", -2.0, 2.0, "assumption", "x_ofs: horizontal offset of G behind the vehicle origin"
+    )
+    l_ofs: float = _param(
+        "m", -0.5, 0.5, "assumption", "l_ofs: grasp centre beyond the bell-crank pivot"
+    )
+
+
+@dataclass(frozen=True)
 class UMLMParameters:
     """All parameters of one UMLM: arm, gripper input, fingers, the selected gripper group."""
 
@@ -189,6 +209,7 @@ class UMLMParameters:
     gripper_group: str
     dynamics: Dynamics
     objects: TestObjects
+    vehicle: VehicleMounting
 
     @property
     def group(self) -> GripperGroup:
@@ -210,6 +231,7 @@ _SECTIONS: dict[str, type] = {
     "finger": FingerGeometry,
     "dynamics": Dynamics,
     "objects": TestObjects,
+    "vehicle": VehicleMounting,
 }
 
 
