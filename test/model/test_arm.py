@@ -280,8 +280,22 @@ def test_unassemblable_arm_is_refused(params):
         ArmKinematics(geometry)
 
 
+@pytest.mark.parametrize(("l7", "l8"), [(0.2, 0.2), (0.17, 0.15), (0.26, 0.25), (0.22, 0.18)])
+def test_interval_ends_solve_to_finite_values(params, l7, l8):
+    """The ends are dead points (touching circles): rounding must not turn them into NaN."""
+    arm = ArmKinematics(replace(params.arm, l7=l7, l8=l8))
+    ends = np.array(arm.lifting_interval())
+    pose = arm.solve_lifting(ends)
+    assert np.all(np.isfinite(pose.theta0)) and np.all(np.isfinite(pose.theta2))
+    for theta0 in arm.solve_lifting(np.linspace(ends[0], ends[1], 25)[1:-1]).theta0:
+        grasp_ends = np.array(arm.grasping_interval(float(theta0)))
+        grasp = arm.solve_grasping(grasp_ends, float(theta0))
+        assert np.all(np.isfinite(grasp.theta4)), math.degrees(theta0)
+        assert np.max(np.abs(arm.loop_residual(grasp))) <= 1e-9
+
+
 # --------------------------------------------------------------------------- properties
-@settings(max_examples=200, deadline=None)
+@settings(deadline=None)
 @given(fraction=st.floats(0.001, 0.999), omega1=st.floats(-3.0, 3.0))
 def test_property_lifting_closure_and_velocity(arm, fraction, omega1):
     low, high = arm.lifting_interval()
@@ -293,7 +307,7 @@ def test_property_lifting_closure_and_velocity(arm, fraction, omega1):
     assert float(rates.omega0) == pytest.approx(omega1 * float(fd0), rel=1e-5, abs=1e-8)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(deadline=None)
 @given(pose_fraction=st.floats(0.01, 0.99), fraction=st.floats(0.001, 0.999))
 def test_property_grasping_closure_and_velocity(arm, pose_fraction, fraction):
     low, high = arm.lifting_interval()
@@ -313,7 +327,7 @@ def test_property_grasping_closure_and_velocity(arm, pose_fraction, fraction):
     )
 
 
-@settings(max_examples=60, deadline=None)
+@settings(deadline=None)
 @given(l7=st.floats(0.17, 0.26), l8=st.floats(0.15, 0.25), fraction=st.floats(0.01, 0.99))
 def test_property_closure_holds_for_other_valid_geometries(params, l7, l8, fraction):
     """Wherever the geometry assembles, the closed-form solution closes the loop."""

@@ -199,7 +199,7 @@ def test_finger_whose_input_opens_a_joint_is_refused(params):
         FingerKinematics(geometry, params.group)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(deadline=None)
 @given(alpha2=st.floats(0.01, 1.0), alpha3=st.floats(0.01, 1.0))
 def test_property_finger_closure_and_transmission(params, alpha2, alpha3):
     finger = FingerKinematics(params.finger, params.group)

@@ -308,9 +308,10 @@ class ArmKinematics:
         """
         theta4 = self.geometry.theta4_left_stop if theta4 is None else float(theta4)
         interval = self.lifting_interval(theta4)
-        theta1 = self._wrap_checked(theta1, interval, f"of topology 1 at theta4 = {theta4:.6g}")
+        context = f"of topology 1 at theta4 = {math.degrees(theta4):.3f} deg"
+        theta1 = self._wrap_checked(theta1, interval, context)
         pose, _ = self._lifting_raw(theta1, theta4)
-        return pose
+        return self._checked(pose, interval, context)
 
     # ------------------------------------------------------------------ topology 2
     def _grasping_raw(self, theta1: FloatArray, theta0: float) -> tuple[ArmPose, FloatArray]:
@@ -357,11 +358,10 @@ class ArmKinematics:
             If any theta1 lies outside :meth:`grasping_interval` (the slider stops).
         """
         interval = self.grasping_interval(theta0)
-        theta1 = self._wrap_checked(
-            theta1, interval, f"of topology 2 at theta0 = {math.degrees(theta0):.3f} deg"
-        )
+        context = f"of topology 2 at theta0 = {math.degrees(theta0):.3f} deg"
+        theta1 = self._wrap_checked(theta1, interval, context)
         pose, _ = self._grasping_raw(theta1, float(theta0))
-        return pose
+        return self._checked(pose, interval, context)
 
     # ------------------------------------------------------------------ rates
     def velocities(self, pose: ArmPose, omega1: ArrayLike, topology: Topology) -> ArmRates:
@@ -485,6 +485,17 @@ class ArmKinematics:
                 run_start = None
         low = float(np.mod(best[0], TWO_PI))
         return low, low + (best[1] - best[0])
+
+    @staticmethod
+    def _checked(pose: ArmPose, interval: tuple[float, float], context: str) -> ArmPose:
+        """Return ``pose`` if every sample is finite, else raise (never hand out NaN)."""
+        finite = np.isfinite(pose.theta0) & np.isfinite(pose.theta2) & np.isfinite(pose.theta4)
+        if not np.all(finite):
+            raise OutOfReachError(
+                "theta1", np.asarray(pose.theta1)[~finite].flat[0], interval, "rad",
+                context + " (the loop does not close there)",
+            )
+        return pose
 
     @staticmethod
     def _wrap_checked(

@@ -11,6 +11,9 @@ from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
 
+TANGENCY_TOLERANCE = 1e-10
+"""Relative tolerance on the squared half chord below which two circles count as touching."""
+
 
 def rotate90(vector: FloatArray) -> FloatArray:
     """Rotate planar vectors by +90 deg (counter-clockwise)."""
@@ -78,8 +81,10 @@ def circle_intersection(
     separation = np.linalg.norm(offset, axis=-1)
     along = (radius1**2 - radius2**2 + separation**2) / (2.0 * separation)
     half_chord_sq = radius1**2 - along**2
-    valid = half_chord_sq >= 0.0
-    half_chord = np.sqrt(np.where(valid, half_chord_sq, np.nan))
+    # At a dead point the circles touch and rounding can push h^2 a hair below zero:
+    # treat |h^2| below TANGENCY_TOLERANCE * r1^2 as tangency, not as "no solution".
+    valid = half_chord_sq >= -TANGENCY_TOLERANCE * radius1**2
+    half_chord = np.sqrt(np.where(valid, np.maximum(half_chord_sq, 0.0), np.nan))
     unit = offset / separation[..., None]
     point = center1 + along[..., None] * unit + branch * half_chord[..., None] * rotate90(unit)
     return point, valid
