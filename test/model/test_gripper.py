@@ -231,3 +231,23 @@ def test_finger_transmission_angles_stay_away_from_dead_points(finger):
     inner = (alpha2 <= math.radians(45.0) + 1e-9) & (alpha3 <= math.radians(45.0) + 1e-9)
     for name in ("K", "N_loop1", "S"):
         assert np.degrees(angles[name][inner].min()) >= 36.0, name
+
+
+def test_batched_loops_match_one_group_at_a_time(params):
+    """solve_finger_loops broadcasts design lengths (PSO particles) against poses."""
+    from umlm_ros.model.gripper import finger_transmission_ratios, solve_finger_loops
+
+    groups = [params.gripper_groups[name] for name in ("A", "B")]
+    l16 = np.array([[g.l16] for g in groups])
+    l21 = np.array([[g.l21] for g in groups])
+    l22 = np.array([[g.l22] for g in groups])
+    alpha = np.radians([10.0, 30.0, 45.0, 60.0])
+    linkage, valid = solve_finger_loops(params.finger, l16, l21, l22, alpha, alpha[::-1])
+    assert valid.shape == (2, 4) and np.all(valid)
+    ratios = finger_transmission_ratios(params.finger, l16, l21, l22, linkage)
+    for row, group in enumerate(groups):
+        single = FingerKinematics(params.finger, group)
+        one = single.solve(alpha, alpha[::-1])
+        np.testing.assert_allclose(linkage.psi1[row], one.psi1, atol=1e-14)
+        for batched, alone in zip(ratios, single.transmission_ratios(one), strict=True):
+            np.testing.assert_allclose(batched[row], alone, rtol=1e-13)

@@ -252,6 +252,67 @@ class FingerLinkage:
     points: dict[str, FloatArray]
 
 
+def _column(value: ArrayLike) -> FloatArray:
+    """Return a length (scalar or array) shaped to scale (..., 2) vectors."""
+    return np.asarray(value, dtype=float)[..., None]
+
+
+def solve_finger_loops(
+    finger: FingerGeometry,
+    l16: ArrayLike,
+    l21: ArrayLike,
+    l22: ArrayLike,
+    alpha2: ArrayLike,
+    alpha3: ArrayLike,
+) -> tuple[FingerLinkage, FloatArray]:
+    """Close both finger loops (Eqs. 19-22) in closed form; broadcasts over every argument.
+
+    The design lengths l16, l21, l22 (m) may be arrays, e.g. shape (n, 1) for n PSO particles
+    against poses alpha2, alpha3 (rad) of shape (m,). Returns the linkage (points in the
+    proximal phalanx's frame) and where both loops close.
+    """
+    alpha2, alpha3, l16, l21, l22 = np.broadcast_arrays(
+        *(np.asarray(value, dtype=float) for value in (alpha2, alpha3, l16, l21, l22))
+    )
+    origin = np.zeros(alpha2.shape + (2,))
+    pip = origin + finger.l18 * link_direction(0.0)
+    dip = pip + finger.l19 * link_direction(alpha2)
+    distal = alpha2 + alpha3
+    tip = dip + finger.l20 * link_direction(distal)
+    s = dip + _column(l22) * link_direction(distal + finger.distal_link_angle)
+    n, ok2 = circle_intersection(pip, l21, s, finger.l24, LOOP2_BRANCH)
+    k, ok1 = circle_intersection(origin, l16, n, finger.l23, LOOP1_BRANCH)
+    points = {"O": origin, "M": pip, "R": dip, "tip": tip, "S": s, "N": n, "K": k}
+    linkage = FingerLinkage(alpha2, alpha3, link_angle(k), link_angle(n - pip), points)
+    return linkage, ok1 & ok2
+
+
+def finger_transmission_ratios(
+    finger: FingerGeometry,
+    l16: ArrayLike,
+    l21: ArrayLike,
+    l22: ArrayLike,
+    linkage: FingerLinkage,
+) -> tuple[FloatArray, FloatArray]:
+    """Return (d psi1 / d alpha2, d psi1 / d alpha3) of a solved linkage; broadcasts.
+
+    Loop 2: |N - S| = l24 with N = M + l21 e(psi2), S = R + l22 e(alpha2 + alpha3 + phi);
+    loop 1: |K - N| = l23 with K = l16 e(psi1). Differentiating both gives the ratios.
+    """
+    p = linkage.points
+    a2, a3 = linkage.alpha2, linkage.alpha3
+    ns = p["N"] - p["S"]
+    de_n = _column(l21) * link_direction_derivative(linkage.psi2)
+    de_s = _column(l22) * link_direction_derivative(a2 + a3 + finger.distal_link_angle)
+    de_r = finger.l19 * link_direction_derivative(a2)
+    denominator2 = dot(ns, de_n)
+    dpsi2_da3 = dot(ns, de_s) / denominator2
+    dpsi2_da2 = dot(ns, de_s + de_r) / denominator2
+    kn = p["K"] - p["N"]
+    dpsi1_dpsi2 = dot(kn, de_n) / dot(kn, _column(l16) * link_direction_derivative(linkage.psi1))
+    return dpsi1_dpsi2 * dpsi2_da2, dpsi1_dpsi2 * dpsi2_da3
+
+
 class FingerKinematics:
     """Loop closure and transmission of one underactuated finger (Eqs. 19-23).
 
@@ -300,21 +361,8 @@ class FingerKinematics:
         )
 
     def _solve_raw(self, alpha2: ArrayLike, alpha3: ArrayLike) -> tuple[FingerLinkage, FloatArray]:
-        f, g = self.geometry, self.group
-        alpha2 = np.asarray(alpha2, dtype=float)
-        alpha3 = np.asarray(alpha3, dtype=float)
-        alpha2, alpha3 = np.broadcast_arrays(alpha2, alpha3)
-        origin = np.zeros(alpha2.shape + (2,))
-        pip = origin + f.l18 * link_direction(0.0)
-        dip = pip + f.l19 * link_direction(alpha2)
-        distal = alpha2 + alpha3
-        tip = dip + f.l20 * link_direction(distal)
-        s = dip + g.l22 * link_direction(distal + f.distal_link_angle)
-        n, ok2 = circle_intersection(pip, g.l21, s, f.l24, LOOP2_BRANCH)
-        k, ok1 = circle_intersection(origin, g.l16, n, f.l23, LOOP1_BRANCH)
-        points = {"O": origin, "M": pip, "R": dip, "tip": tip, "S": s, "N": n, "K": k}
-        linkage = FingerLinkage(alpha2, alpha3, link_angle(k), link_angle(n - pip), points)
-        return linkage, ok1 & ok2
+        g = self.group
+        return solve_finger_loops(self.geometry, g.l16, g.l21, g.l22, alpha2, alpha3)
 
     def solve(self, alpha2: ArrayLike, alpha3: ArrayLike) -> FingerLinkage:
         """Close both loops for relative angles alpha2, alpha3 in [0, alpha_max], rad.
@@ -361,21 +409,8 @@ class FingerKinematics:
         From differentiating the loops (Eqs. 20, 22): with the proximal phalanx held, the
         input link turns by d psi1 when the PIP and DIP joints turn by d alpha2, d alpha3.
         """
-        f, g = self.geometry, self.group
-        p = linkage.points
-        a2, a3 = linkage.alpha2, linkage.alpha3
-        # Loop 2: |N - S| = l24 with N = M + l21 e(psi2), S = R + l22 e(a2 + a3 + phi).
-        ns = p["N"] - p["S"]
-        de_n = g.l21 * link_direction_derivative(linkage.psi2)
-        de_s = g.l22 * link_direction_derivative(a2 + a3 + f.distal_link_angle)
-        de_r = f.l19 * link_direction_derivative(a2)
-        denominator2 = dot(ns, de_n)
-        dpsi2_da3 = dot(ns, de_s) / denominator2
-        dpsi2_da2 = dot(ns, de_s + de_r) / denominator2
-        # Loop 1: |K - N| = l23 with K = l16 e(psi1).
-        kn = p["K"] - p["N"]
-        dpsi1_dpsi2 = dot(kn, de_n) / dot(kn, g.l16 * link_direction_derivative(linkage.psi1))
-        return dpsi1_dpsi2 * dpsi2_da2, dpsi1_dpsi2 * dpsi2_da3
+        g = self.group
+        return finger_transmission_ratios(self.geometry, g.l16, g.l21, g.l22, linkage)
 
     def transmission_angles(self, linkage: FingerLinkage) -> dict[str, FloatArray]:
         """Acute angles (rad) between the links meeting at each joint of the two loops.
