@@ -172,3 +172,19 @@ def test_vehicle_offsets_are_loaded_and_range_checked(params):
     raw["vehicle"]["h_base"] = -1.0
     with pytest.raises(ParameterError, match=r"vehicle\.h_base = -1\.0 m is outside"):
         parameters_from_dict(raw)
+
+
+def test_several_params_files_merge_parameter_by_parameter(tmp_path):
+    """Like repeated --params-file: a later file adds a group and overrides one value."""
+    extra = tmp_path / "pso.yaml"
+    extra.write_text(yaml.safe_dump({"/**": {"ros__parameters": {
+        "gripper_groups": {"pso_robust": {"l16": 0.025, "l21": 0.012, "l22": 0.011,
+                                          "k1": 0.05, "k2": 0.06, "tau_s1": 0.01,
+                                          "tau_s2": 0.02}},
+        "arm": {"l7": 0.21},
+    }}}))
+    params = load_parameters([default_config_path(), extra], gripper_group="pso_robust")
+    assert sorted(params.gripper_groups) == ["A", "B", "pso_robust"]
+    assert params.group.k2 == pytest.approx(0.06)
+    assert params.arm.l7 == pytest.approx(0.21)
+    assert params.arm.l8 == pytest.approx(0.200)  # untouched parameters of the section stay

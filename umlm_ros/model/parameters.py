@@ -11,7 +11,7 @@ their choice is explained in ``docs/model.md``.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -315,15 +315,26 @@ def parameters_from_dict(values: Mapping[str, Any]) -> UMLMParameters:
     )
 
 
-def _ros_parameters(document: Any, path: Path) -> Mapping[str, Any]:
-    """Return the merged ``ros__parameters`` of a ROS 2 params file (``/**`` and nodes)."""
+def _deep_merge(base: dict[str, Any], update: Mapping[str, Any]) -> dict[str, Any]:
+    """Merge ``update`` into ``base`` parameter by parameter (ROS dotted-name semantics)."""
+    for key, value in update.items():
+        if isinstance(value, Mapping) and isinstance(base.get(key), dict):
+            _deep_merge(base[key], value)
+        elif isinstance(value, Mapping):
+            base[key] = _deep_merge({}, value)
+        else:
+            base[key] = value
+    return base
+
+
+def _ros_parameters(document: Any, path: Path, merged: dict[str, Any]) -> dict[str, Any]:
+    """Merge the ``ros__parameters`` of a ROS 2 params file (``/**`` and node entries)."""
     if not isinstance(document, Mapping):
         raise ParameterError(f"{path}: not a ROS 2 parameters file (top level is not a mapping)")
-    merged: dict[str, Any] = {}
     for node_name, node_values in document.items():
         if not isinstance(node_values, Mapping) or "ros__parameters" not in node_values:
             raise ParameterError(f"{path}: entry {node_name!r} has no 'ros__parameters'")
-        merged.update(node_values["ros__parameters"])
+        _deep_merge(merged, node_values["ros__parameters"])
     return merged
 
 
@@ -341,24 +352,35 @@ def default_config_path() -> Path:
     raise ParameterError(f"cannot find {DEFAULT_CONFIG}; looked in {[str(c) for c in candidates]}")
 
 
-def load_parameters(path: str | Path | None = None, gripper_group: str | None = None) -> (
-    UMLMParameters
-):
-    """Load UMLM parameters from a ROS 2 params file (default: the packaged umlm.yaml).
+def load_parameters(
+    path: str | Path | Sequence[str | Path] | None = None, gripper_group: str | None = None
+) -> UMLMParameters:
+    """Load UMLM parameters from ROS 2 params files (default: the packaged umlm.yaml).
 
     Parameters
     ----------
-    path : str or Path, optional
-        A ``--params-file`` style YAML (``/**: ros__parameters: ...``).
+    path : str, Path or sequence of them, optional
+        ``--params-file`` style YAML (``/**: ros__parameters: ...``). With several files, a
+        later one overrides an earlier one parameter by parameter, as repeated
+        ``--params-file`` arguments do in ROS 2: e.g. ``[default_config_path(),
+        "pso_robust.yaml"]`` adds an optimiser's gripper group to the defaults.
     gripper_group : str, optional
-        Override the file's ``gripper_group`` (``A``, ``B`` or an optimiser group name).
+        Override the files' ``gripper_group`` (``A``, ``B`` or an optimiser group name).
     """
-    path = Path(path) if path is not None else default_config_path()
-    try:
-        document = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as error:
-        raise ParameterError(f"cannot read parameters from {path}: {error}") from error
-    params = parameters_from_dict(_ros_parameters(document, path))
+    if path is None:
+        paths = [default_config_path()]
+    elif isinstance(path, str | Path):
+        paths = [Path(path)]
+    else:
+        paths = [Path(item) for item in path]
+    merged: dict[str, Any] = {}
+    for item in paths:
+        try:
+            document = yaml.safe_load(item.read_text())
+        except (OSError, yaml.YAMLError) as error:
+            raise ParameterError(f"cannot read parameters from {item}: {error}") from error
+        _ros_parameters(document, item, merged)
+    params = parameters_from_dict(merged)
     return params.with_group(gripper_group) if gripper_group is not None else params
 
 
