@@ -114,8 +114,13 @@ def contact_forces(
     """
     torques = np.asarray(torques, dtype=float)
     q = generalized_torques(transmission, torques)
-    jacobian_t = np.swapaxes(jacobian, -1, -2)
-    return np.linalg.solve(jacobian_t, q[..., None])[..., 0]
+    # J is lower triangular (a contact moves only with the joints proximal to it), so
+    # J^T f = q is solved by back substitution, distal phalanx first.
+    j = jacobian
+    f3 = q[..., 2] / j[..., 2, 2]
+    f2 = (q[..., 1] - j[..., 2, 1] * f3) / j[..., 1, 1]
+    f1 = (q[..., 0] - j[..., 1, 0] * f2 - j[..., 2, 0] * f3) / j[..., 0, 0]
+    return np.stack([f1, f2, f3], axis=-1)
 
 
 @dataclass(frozen=True)
