@@ -14,6 +14,8 @@ PACKAGE_NAME = 'umlm_ros'
 # lib/umlm_ros (see setup.cfg). Add a new executable with one line here.
 CONSOLE_SCRIPTS = [
     'kinematics_report = umlm_ros.tools.kinematics_report:main',
+    'optimize_gripper = umlm_ros.tools.optimize_gripper:main',
+    'gripper_force_figures = umlm_ros.tools.gripper_force_figures:main',
 ]
 
 setup(

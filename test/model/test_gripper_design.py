@@ -1,7 +1,5 @@
 """PSO objectives of the gripper design (Sec. 5): the paper's, the printed, and ours."""
 
-import math
-
 import numpy as np
 import pytest
 
@@ -13,6 +11,7 @@ from umlm_ros.model.gripper_design import (
     PAPER_POSE,
     PAPER_UNIT_FACTOR,
     PAPER_UPPER,
+    DesignProblem,
     RobustGrid,
     design_vector,
     finger_forces,
@@ -23,6 +22,12 @@ from umlm_ros.model.gripper_design import (
     robust_score,
 )
 from umlm_ros.model.kinetostatics import contact_forces, contact_jacobian, spring_torques
+
+
+@pytest.fixture(scope="module")
+def problem(params):
+    """The design problem of the packaged parameters."""
+    return DesignProblem.from_parameters(params)
 
 
 @pytest.fixture(scope="module")
@@ -44,23 +49,23 @@ def test_design_vector_round_trips(params):
         group_from_vector(np.zeros(6))
 
 
-def test_printed_formulas_give_the_errata_values_for_groups_a_and_b(params, groups):
+def test_printed_formulas_give_the_errata_values_for_groups_a_and_b(params, groups, problem):
     """docs/gripper_design.md: 138.5 N (A) and 170.0 N (B), not the paper's 0.0247 and 3.9e-11."""
-    np.testing.assert_allclose(printed_objective(groups, params.finger), [138.46, 170.00],
+    np.testing.assert_allclose(printed_objective(groups, problem), [138.46, 170.00],
                                atol=0.01)
 
 
-def test_paper_objective_with_our_force_model(params, groups):
-    np.testing.assert_allclose(paper_objective(groups, params.finger), [112.24, 135.59],
+def test_paper_objective_with_our_force_model(params, groups, problem):
+    np.testing.assert_allclose(paper_objective(groups, problem), [112.24, 135.59],
                                atol=0.01)
 
 
-def test_robust_score_of_groups_a_and_b(params, groups):
-    score = robust_score(groups, params.finger)
+def test_robust_score_of_groups_a_and_b(params, groups, problem):
+    score = robust_score(groups, problem)
     assert np.all(score.feasible)
     np.testing.assert_allclose(score.ejecting_fraction, [0.815, 1.0], atol=1e-3)
     assert np.all(score.value > 1000.0)  # both groups leave phalanges pulling
-    np.testing.assert_allclose(score.value, robust_objective(groups, params.finger))
+    np.testing.assert_allclose(score.value, robust_objective(groups, problem))
 
 
 def test_batched_forces_equal_the_single_group_model(params, groups):
@@ -83,22 +88,22 @@ def test_batched_forces_equal_the_single_group_model(params, groups):
         np.testing.assert_allclose(forces[row], expected, rtol=1e-12)
 
 
-def test_a_design_whose_loops_do_not_close_is_infeasible(params, groups):
+def test_a_design_whose_loops_do_not_close_is_infeasible(params, groups, problem):
     broken = groups[1].copy()
     broken[0] = 0.002  # an input link far too short to reach the coupler
-    assert robust_objective(broken[None], params.finger)[0] == INFEASIBLE
-    assert paper_objective(broken[None], params.finger)[0] == INFEASIBLE
+    assert robust_objective(broken[None], problem)[0] == INFEASIBLE
+    assert paper_objective(broken[None], problem)[0] == INFEASIBLE
 
 
-def test_paper_objective_reaches_zero_inside_the_bounds(params):
+def test_paper_objective_reaches_zero_inside_the_bounds(params, problem):
     """With our model, even forces at the paper's pose exist inside the bounds: this design
-    (found by scipy's differential evolution) has Phi < 1e-3 N with all forces near 10.2 N."""
-    x = np.array([23.50435, 13.85427, 12.645878, 190.701667, 333.067091, 180.741111,
-                  144.091509]) * 1e-3
-    assert paper_objective(x[None], params.finger)[0] < 1e-3
+    (found by scipy's differential evolution) has Phi < 1e-3 N with all forces near 9.9 N."""
+    x = np.array([26.348193, 14.553514, 11.658943, 70.859039, 160.339691, 145.050516,
+                  118.056917]) * 1e-3
+    assert paper_objective(x[None], problem)[0] < 1e-3
     forces, _ = finger_forces(params.finger, x[None], np.array([PAPER_POSE]),
                               np.array([PAPER_POSE]), x[None, None, :3])
-    np.testing.assert_allclose(forces, 10.17, atol=0.01)
+    np.testing.assert_allclose(forces, 9.915, atol=0.01)
 
 
 def test_robust_grid_is_the_documented_one(params):
@@ -113,11 +118,22 @@ def test_robust_grid_is_the_documented_one(params):
     np.testing.assert_allclose(np.unique(np.round(d / lengths, 9)), [0.25, 0.5, 0.75])
 
 
-def test_robust_spread_is_zero_for_even_forces_and_bounded_otherwise(params):
-    """A scenario with three equal positive forces has spread 0; spread < 3 when pressing."""
+def test_robust_spread_of_a_pressing_design_is_below_its_bound(params, problem):
+    """Where every force is above the floor the spread is below 3 and nothing is penalised."""
     grid = RobustGrid(angles_deg=(45.0,), contact_fractions=(0.5,))
-    x = np.array([23.50435, 13.85427, 12.645878, 190.701667, 333.067091, 180.741111,
-                  144.091509]) * 1e-3
-    score = robust_score(x[None], params.finger, grid)
+    x = np.array([26.348193, 14.553514, 11.658943, 70.859039, 160.339691, 145.050516,
+                  118.056917]) * 1e-3
+    score = robust_score(x[None], problem, grid)
+    assert score.feasible[0] and score.ejecting_fraction[0] == 0.0
     assert 0.0 <= score.worst_spread[0] < 3.0
-    assert math.isfinite(score.value[0])
+    assert score.mean_shortfall[0] == 0.0
+    assert score.value[0] == pytest.approx(score.worst_spread[0])
+
+
+def test_designs_the_drive_cannot_reach_are_infeasible(problem, groups):
+    """l16 below 24 mm: the drive coupler l15 cannot reach the input link's middle."""
+    short = groups[1].copy()
+    short[0] = 0.021
+    assert not problem.assembles(short[None])[0]
+    assert robust_objective(short[None], problem)[0] == INFEASIBLE
+    assert np.all(problem.assembles(groups))

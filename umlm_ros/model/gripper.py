@@ -102,6 +102,47 @@ class GripperInputRates:
     omega9: FloatArray
 
 
+def left_mcp_position(gripper_input: GripperInput) -> FloatArray:
+    """Return the left finger's MCP joint in O3, m: (-l17 cos theta10, -l17 sin theta10)."""
+    g = gripper_input
+    return np.array([-g.l17 * math.cos(g.theta10), -g.l17 * math.sin(g.theta10)])
+
+
+def solve_gripper_input(
+    gripper_input: GripperInput, l16: ArrayLike, slider_travel: ArrayLike
+) -> tuple[GripperInputState, FloatArray]:
+    """Solve Eqs. 11, 13 and the cross-section for slider travel(s); broadcasts l16 (m).
+
+    For n designs against m travels pass l16 of shape (n, 1) and travels of shape (m,).
+    theta9 is unwrapped along the last axis. Returns the state and where it closes.
+    """
+    g = gripper_input
+    travel, l16 = np.broadcast_arrays(np.asarray(slider_travel, dtype=float),
+                                      np.asarray(l16, dtype=float))
+    l9 = g.l9_open - travel
+    zeros = np.zeros_like(l9)
+    slider_pin = np.stack([zeros, np.full_like(l9, g.l10)], axis=-1)
+    pivot = np.stack([l9, zeros], axis=-1)
+    joint, ok1 = circle_intersection(slider_pin, g.l11, pivot, g.l12, BELL_CRANK_BRANCH)
+    # Eq. 11: l11 (sin theta5, -cos theta5) from the slider pin, l12 (-cos, sin) theta6.
+    coupler = joint - slider_pin
+    theta5 = np.arctan2(coupler[..., 0], -coupler[..., 1])
+    rocker = joint - pivot
+    theta6 = np.arctan2(rocker[..., 1], -rocker[..., 0])
+    h = g.l13 * np.sin(math.pi - theta6 - g.alpha)  # Eq. 13
+    drive_pin = np.stack([zeros, h - g.l14], axis=-1)
+    mcp = left_mcp_position(g)
+    middle, ok2 = circle_intersection(drive_pin, g.l15, mcp, 0.5 * l16, DRIVE_BRANCH)
+    drive = middle - drive_pin  # l15 (-sin theta8, -cos theta8), Eq. 17
+    theta8 = np.arctan2(-drive[..., 0], -drive[..., 1])
+    theta9 = link_angle(middle - mcp)
+    if theta9.ndim:
+        theta9 = np.unwrap(theta9, axis=-1)
+    state = GripperInputState(travel, l9, theta5, theta6, h, theta8, theta9, joint, drive_pin,
+                              middle)
+    return state, ok1 & ok2
+
+
 class GripperInputKinematics:
     """Slider travel -> bell crank theta6 -> pusher height h -> finger input angle theta9.
 
@@ -126,8 +167,7 @@ class GripperInputKinematics:
         self.geometry = gripper_input
         self.group = group
         self.slider_stroke = float(slider_stroke)
-        g = gripper_input
-        self.left_mcp = np.array([-g.l17 * math.cos(g.theta10), -g.l17 * math.sin(g.theta10)])
+        self.left_mcp = left_mcp_position(gripper_input)
         grid = np.linspace(0.0, self.slider_stroke, 201)
         state, valid = self._solve_raw(grid)
         if not np.all(valid):
@@ -143,32 +183,7 @@ class GripperInputKinematics:
             )
 
     def _solve_raw(self, slider_travel: FloatArray) -> tuple[GripperInputState, FloatArray]:
-        g = self.geometry
-        travel = np.asarray(slider_travel, dtype=float)
-        l9 = g.l9_open - travel
-        zeros = np.zeros_like(l9)
-        slider_pin = np.stack([zeros, np.full_like(l9, g.l10)], axis=-1)
-        pivot = np.stack([l9, zeros], axis=-1)
-        joint, ok1 = circle_intersection(slider_pin, g.l11, pivot, g.l12, BELL_CRANK_BRANCH)
-        # Eq. 11: l11 (sin theta5, -cos theta5) from the slider pin, l12 (-cos, sin) theta6.
-        coupler = joint - slider_pin
-        theta5 = np.arctan2(coupler[..., 0], -coupler[..., 1])
-        rocker = joint - pivot
-        theta6 = np.arctan2(rocker[..., 1], -rocker[..., 0])
-        h = g.l13 * np.sin(math.pi - theta6 - g.alpha)  # Eq. 13
-        drive_pin = np.stack([zeros, h - g.l14], axis=-1)
-        middle, ok2 = circle_intersection(
-            drive_pin, g.l15, self.left_mcp, 0.5 * self.group.l16, DRIVE_BRANCH
-        )
-        drive = middle - drive_pin  # l15 (-sin theta8, -cos theta8), Eq. 17
-        theta8 = np.arctan2(-drive[..., 0], -drive[..., 1])
-        theta9 = np.unwrap(link_angle(middle - self.left_mcp), axis=-1) if np.ndim(travel) else (
-            link_angle(middle - self.left_mcp)
-        )
-        state = GripperInputState(
-            travel, l9, theta5, theta6, h, theta8, np.asarray(theta9), joint, drive_pin, middle
-        )
-        return state, ok1 & ok2
+        return solve_gripper_input(self.geometry, self.group.l16, slider_travel)
 
     def solve(self, slider_travel: ArrayLike) -> GripperInputState:
         """Solve the gripper input for slider travel(s) in [0, slider_stroke], m.

@@ -28,10 +28,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from umlm_ros.model.gripper import finger_transmission_ratios, solve_finger_loops
+from umlm_ros.model.arm import ArmKinematics
+from umlm_ros.model.gripper import (
+    finger_transmission_ratios,
+    solve_finger_loops,
+    solve_gripper_input,
+)
 from umlm_ros.model.kinetostatics import contact_forces, contact_jacobian, spring_torques
 from umlm_ros.model.paper_printed import contact_forces_as_printed
-from umlm_ros.model.parameters import FingerGeometry, GripperGroup
+from umlm_ros.model.parameters import FingerGeometry, GripperGroup, GripperInput, UMLMParameters
 from umlm_ros.model.planar import FloatArray
 
 DESIGN_NAMES = ("l16", "l21", "l22", "k1", "k2", "tau_s1", "tau_s2")
@@ -53,6 +58,41 @@ INFEASIBLE = 1.0e6
 """Objective value of a design whose finger loops do not close (or do not drive) on the grid."""
 MAX_SPREAD = 3.0
 """Upper bound of (f_max - f_min) / mean(f) over three positive forces."""
+
+
+@dataclass(frozen=True)
+class DesignProblem:
+    """What a design must fit: the fixed finger geometry and the gripper input driving it.
+
+    Build it with :meth:`from_parameters`. ``assembles`` checks the design against the whole
+    mechanism, not just the objective's poses: both finger loops close and the input closes
+    both joints on a 7 x 7 grid over [0, alpha_max]^2, and the drive coupler l15 reaches the
+    input link (l16 / 2) with theta9 rising over the whole slider stroke.
+    """
+
+    finger: FingerGeometry
+    gripper_input: GripperInput
+    slider_stroke: float
+
+    @classmethod
+    def from_parameters(cls, params: UMLMParameters) -> DesignProblem:
+        """Return the problem of a parameter set (its arm gives the slider stroke)."""
+        stroke = ArmKinematics(params.arm).slider_stroke
+        return cls(params.finger, params.gripper_input, stroke)
+
+    def assembles(self, x: ArrayLike) -> np.ndarray:
+        """Return where designs x (n, 7) fit the mechanism, shape (n,)."""
+        l16, l21, l22 = (value[:, None] for value in _split(x)[:3])
+        grid = np.linspace(0.0, self.finger.alpha_max, 7)
+        alpha2, alpha3 = (a.reshape(-1) for a in np.meshgrid(grid, grid, indexing="ij"))
+        linkage, closes = solve_finger_loops(self.finger, l16, l21, l22, alpha2, alpha3)
+        ratio2, ratio3 = finger_transmission_ratios(self.finger, l16, l21, l22, linkage)
+        fingers_ok = np.all(closes & (ratio2 > 0.0) & (ratio3 > 0.0), axis=-1)
+        travel = np.linspace(0.0, self.slider_stroke, 51)
+        state, drive_closes = solve_gripper_input(self.gripper_input, l16, travel)
+        drive_ok = np.all(drive_closes, axis=-1) & np.all(np.diff(state.theta9, axis=-1) > 0.0,
+                                                          axis=-1)
+        return fingers_ok & drive_ok
 
 
 def design_vector(group: GripperGroup) -> FloatArray:
@@ -131,17 +171,25 @@ def _paper_contacts(x: ArrayLike) -> FloatArray:
     return np.stack([l16, l21, l22], axis=-1)[:, None, :]
 
 
-def paper_objective(x: ArrayLike, finger: FingerGeometry) -> FloatArray:
-    """Return the paper's Phi = |f_max - f_min| (N) at its pose, with our force model."""
+def paper_objective(x: ArrayLike, problem: DesignProblem) -> FloatArray:
+    """Return the paper's Phi = |f_max - f_min| (N) at its pose, with our force model.
+
+    Designs that do not fit the mechanism (:meth:`DesignProblem.assembles`) get
+    :data:`INFEASIBLE`.
+    """
     forces, valid = finger_forces(
-        finger, x, np.array([PAPER_POSE]), np.array([PAPER_POSE]), _paper_contacts(x)
+        problem.finger, x, np.array([PAPER_POSE]), np.array([PAPER_POSE]), _paper_contacts(x)
     )
     spread = np.ptp(forces, axis=-1)[:, 0]
-    return np.where(valid[:, 0], spread, INFEASIBLE)
+    return np.where(valid[:, 0] & problem.assembles(x), spread, INFEASIBLE)
 
 
-def printed_objective(x: ArrayLike, finger: FingerGeometry) -> FloatArray:
-    """Return Phi (N) from the paper's printed closed form (Sec. 4), torques at the joints."""
+def printed_objective(x: ArrayLike, problem: DesignProblem) -> FloatArray:
+    """Return Phi (N) from the paper's printed closed form (Sec. 4), torques at the joints.
+
+    No feasibility check: the printed model has no linkage.
+    """
+    finger = problem.finger
     l16, l21, l22, k1, k2, tau_s1, tau_s2 = _split(x)
     tau2, tau3 = spring_torques(PAPER_POSE, PAPER_POSE, k1, k2, tau_s1, tau_s2)
     forces = contact_forces_as_printed(
@@ -196,10 +244,11 @@ class RobustScore:
 
 
 def robust_score(
-    x: ArrayLike, finger: FingerGeometry, grid: RobustGrid | None = None
+    x: ArrayLike, problem: DesignProblem, grid: RobustGrid | None = None
 ) -> RobustScore:
     """Evaluate the robust objective and its parts (see :func:`robust_objective`)."""
     grid = grid or RobustGrid()
+    finger = problem.finger
     alpha2, alpha3, d = grid.arrays(finger)
     forces, valid = finger_forces(finger, x, alpha2, alpha3, d, grid.tau1)
     reference = grid.reference_force(finger)
@@ -213,14 +262,14 @@ def robust_score(
     worst = np.where(np.any(pressing, axis=-1), worst, MAX_SPREAD)
     shortfall = np.maximum(0.0, floor - minimum) / reference
     mean_shortfall = np.mean(shortfall, axis=-1)
-    feasible = np.all(valid, axis=-1)
+    feasible = np.all(valid, axis=-1) & problem.assembles(x)
     value = np.where(feasible, worst + grid.penalty_weight * mean_shortfall, INFEASIBLE)
     return RobustScore(value, worst, mean_shortfall, np.mean(minimum < floor, axis=-1),
                        np.min(minimum, axis=-1), feasible)
 
 
 def robust_objective(
-    x: ArrayLike, finger: FingerGeometry, grid: RobustGrid | None = None
+    x: ArrayLike, problem: DesignProblem, grid: RobustGrid | None = None
 ) -> FloatArray:
     """Return the worst normalised force spread over the grid plus the ejection penalty.
 
@@ -229,10 +278,10 @@ def robust_objective(
     ``max spread_i over the scenarios where every force >= floor + penalty_weight *
     mean_i shortfall_i`` (the first term is :data:`MAX_SPREAD` if no scenario qualifies). It is
     dimensionless and equals the worst spread for a design that keeps every phalanx pressing in
-    every scenario. Designs whose loops do not close, or do not drive both joints, somewhere
-    on the grid get :data:`INFEASIBLE`.
+    every scenario. Designs that do not fit the mechanism (:meth:`DesignProblem.assembles`)
+    get :data:`INFEASIBLE`.
     """
-    return robust_score(x, finger, grid).value
+    return robust_score(x, problem, grid).value
 
 
 OBJECTIVES: dict[str, Callable[..., FloatArray]] = {
