@@ -17,3 +17,13 @@ def test_kinematics_bench_runs_and_both_methods_agree():
     assert any(line.startswith("ratio ours / fsolve:") for line in lines)
     disagreement = float(lines[-1].split(":")[1].split()[0])
     assert disagreement < 1e-9
+
+
+def test_pso_bench_runs_both_optimisers():
+    result = subprocess.run(
+        [sys.executable, str(BENCH / "pso.py"), "--particles", "20", "--iterations", "3",
+         "--target-iterations", "3", "--repeats", "1"],
+        capture_output=True, text=True, timeout=300, check=True,
+    )
+    assert "pyswarms GlobalBestPSO" in result.stdout
+    assert "wall-time ratio ours / pyswarms" in result.stdout
