@@ -50,3 +50,32 @@ def test_every_parameter_is_documented():
         leaf = rest.rsplit(".", 1)[-1] if rest else section
         assert f"`{section}" in INTERFACES, section
         assert re.search(rf"(?<![\w.]){re.escape(leaf)}(?![\w])", INTERFACES), name
+
+
+def test_gripper_design_table_matches_the_code():
+    """docs/gripper_design.md quotes these figures for the paper's groups A and B."""
+    import numpy as np
+
+    from umlm_ros.model.gripper_design import (
+        DesignProblem,
+        design_vector,
+        paper_objective,
+        printed_objective,
+        robust_score,
+    )
+
+    text = (ROOT / "docs" / "gripper_design.md").read_text()
+    params = load_parameters()
+    problem = DesignProblem.from_parameters(params)
+    x = np.stack([design_vector(params.gripper_groups[name]) for name in ("A", "B")])
+    printed = printed_objective(x, problem)
+    ours = paper_objective(x, problem)
+    score = robust_score(x, problem)
+    row = text.split("| Φ, paper's printed formulas [N] |", 1)[1].split("\n", 1)[0]
+    assert f"{printed[0]:.1f}" in row and f"{printed[1]:.1f}" in row
+    row = text.split("| Φ, our force model [N] |", 1)[1].split("\n", 1)[0]
+    assert f" {ours[0]:.1f} | {ours[1]:.1f} |" in row
+    row = text.split("| robust objective |", 1)[1].split("\n", 1)[0]
+    assert f" {score.value[0]:.0f} | {score.value[1]:.0f} |" in row
+    row = text.split("| scenarios with a force below the floor |", 1)[1].split("\n", 1)[0]
+    assert f" {100 * score.ejecting_fraction[0]:.1f} % |" in row
