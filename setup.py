@@ -16,6 +16,7 @@ CONSOLE_SCRIPTS = [
     'kinematics_report = umlm_ros.tools.kinematics_report:main',
     'optimize_gripper = umlm_ros.tools.optimize_gripper:main',
     'gripper_force_figures = umlm_ros.tools.gripper_force_figures:main',
+    'write_scene = umlm_ros.sim.mjcf:main',
 ]
 
 setup(

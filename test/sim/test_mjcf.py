@@ -1,0 +1,254 @@
+"""The generated MJCF: compiles for every object, closes every loop, carries the parameters.
+
+Menagerie-style model test: compile, step 1 s under deterministic control noise, no MuJoCo
+warnings, no NaN, loop closure under a stated bound.
+"""
+
+import math
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+
+import mujoco
+import numpy as np
+import pytest
+
+from umlm_ros.model import load_parameters
+from umlm_ros.model.kinematics import UMLMKinematics
+from umlm_ros.sim.mjcf import SceneOptions, build_mjcf, main, spring_reference
+from umlm_ros.sim.objects import OBJECT_NAMES, pentagonal_prism_vertices
+from umlm_ros.sim.scene import JOINT_STATE_NAMES, UMLMScene
+
+NOISE_LOOP_BOUND = 0.5e-3  # m, over 1 s of motor noise about the home pose
+
+
+@pytest.fixture(scope='module')
+def params():
+    return load_parameters()
+
+
+@pytest.fixture(scope='module')
+def scene():
+    return UMLMScene.from_parameters()
+
+
+def passive_force(model, data, joint, qpos):
+    data.qpos[model.joint(joint).qposadr[0]] = qpos
+    mujoco.mj_forward(model, data)
+    return float(data.qfrc_spring[model.joint(joint).dofadr[0]])
+
+
+@pytest.mark.parametrize('object_name', OBJECT_NAMES)
+def test_scene_steps_one_second_under_motor_noise_without_warnings(object_name):
+    scene = UMLMScene.from_parameters(object_name=object_name)
+    rng = np.random.default_rng(42)
+    home = scene.motor_target
+    worst = 0.0
+    for _ in range(round(1.0 / scene.timestep / 10)):
+        scene.command_motor(position=home + 0.02 * rng.standard_normal(),
+                            velocity=scene.peak_speed)
+        scene.command_vehicle(0.05 * rng.standard_normal())
+        scene.step(10)
+        worst = max(worst, scene.loop_closure_errors().max)
+    assert scene.time == pytest.approx(1.0)
+    assert all(count == 0 for count in scene.warnings().values()), scene.warnings()
+    assert np.all(np.isfinite(scene.data.qpos)) and np.all(np.isfinite(scene.data.qacc))
+    assert worst <= NOISE_LOOP_BOUND, f'loop closure error {worst * 1e3:.4f} mm'
+    # The object rests where it was put (it does not fall through or jump).
+    assert abs(float(scene.data.body('object').cvel[5])) < 0.05
+
+
+def test_every_loop_is_closed_at_the_initial_configuration(scene):
+    scene.reset()
+    errors = scene.loop_closure_errors()
+    assert len(errors.names) == 10
+    assert errors.max < 1e-9, dict(zip(errors.names, errors.distances, strict=True))
+
+
+def test_joints_read_the_paper_angles_at_reset(scene, params):
+    kin = UMLMKinematics(params)
+    scene.reset()
+    q = scene.joint_positions()
+    pose = kin.arm.solve_lifting(math.radians(60.0))
+    assert q['theta1'] == pytest.approx(math.radians(60.0), abs=1e-12)
+    assert q['theta0'] == pytest.approx(float(pose.theta0), abs=1e-12)
+    assert q['theta2'] == pytest.approx(float(pose.theta2), abs=1e-12)
+    assert q['theta4'] == pytest.approx(params.arm.theta4_left_stop, abs=1e-12)
+    assert q['slider'] == 0.0
+    state = kin.gripper_input.solve(0.0)
+    alpha1 = float(kin.finger.free_alpha1(state.theta9))
+    for side in ('left', 'right'):
+        assert q[f'{side}_alpha1'] == pytest.approx(alpha1, abs=1e-12)
+        assert q[f'{side}_alpha2'] == 0.0 and q[f'{side}_alpha3'] == 0.0
+    assert scene.joint_position('pusher_joint') == pytest.approx(float(state.h), abs=1e-12)
+
+
+def test_every_published_joint_exists_and_follows_the_naming_convention(scene):
+    model = scene.model
+    for name, joint in JOINT_STATE_NAMES.items():
+        assert joint == f'{name}_joint'
+        model.joint(joint)  # raises KeyError if missing
+    for index in range(model.njnt):
+        name = model.joint(index).name
+        assert name.endswith('_joint'), name
+
+
+def test_angles_are_radians_and_the_arm_turns_about_world_y(scene):
+    root = ET.fromstring(build_mjcf())
+    assert root.find('compiler').attrib == {'angle': 'radian', 'autolimits': 'true'}
+    model = scene.model
+    # Counter-clockwise in the (x, up) view is a rotation about world -y.
+    for joint in ('theta1_joint', 'theta0_joint', 'theta2_joint'):
+        assert model.joint(joint).axis == pytest.approx([0.0, -1.0, 0.0])
+    assert model.joint('theta4_joint').axis == pytest.approx([0.0, 1.0, 0.0])
+
+
+def test_slider_has_hard_stops_at_the_stroke_and_a_preloaded_spring(params):
+    kin = UMLMKinematics(params)
+    scene = UMLMScene.from_parameters(params, slider_preload=123.0)
+    model, data = scene.model, mujoco.MjData(scene.model)
+    joint = model.joint('slider_joint')
+    assert joint.range == pytest.approx([0.0, kin.arm.slider_stroke])
+    assert model.jnt_limited[joint.id]
+    assert joint.stiffness == pytest.approx(params.dynamics.slider_spring_stiffness)
+    assert passive_force(model, data, 'slider_joint', 0.0) == pytest.approx(-123.0)
+    stroke = kin.arm.slider_stroke
+    assert passive_force(model, data, 'slider_joint', stroke) == pytest.approx(
+        -123.0 - params.dynamics.slider_spring_stiffness * stroke)
+
+
+@pytest.mark.parametrize('group', ['A', 'B'])
+def test_finger_springs_hold_their_preload_against_the_stops(group):
+    params = load_parameters(gripper_group=group)
+    g = params.group
+    scene = UMLMScene.from_parameters(params)
+    model, data = scene.model, mujoco.MjData(scene.model)
+    for side in ('left', 'right'):
+        for joint, k, preload in ((f'{side}_alpha2_joint', g.k1, g.tau_s1),
+                                  (f'{side}_alpha3_joint', g.k2, g.tau_s2)):
+            assert model.joint(joint).range == pytest.approx([0.0, params.finger.alpha_max])
+            assert model.joint(joint).stiffness == pytest.approx(k)
+            assert passive_force(model, data, joint, 0.0) == pytest.approx(-preload)
+            assert passive_force(model, data, joint, 0.5) == pytest.approx(-preload - 0.5 * k)
+
+
+def test_spring_reference_gives_the_preload():
+    assert spring_reference(2.0, 0.5) == pytest.approx(-0.25)
+    assert -2.0 * (0.0 - spring_reference(2.0, 0.5)) == pytest.approx(-0.5)
+    with pytest.raises(ValueError, match='stiffness'):
+        spring_reference(0.0, 1.0)
+
+
+def test_motor_is_a_torque_limited_servo_whose_torque_is_readable(scene):
+    model = scene.model
+    actuator = model.actuator('theta1_motor')
+    assert actuator.forcerange == pytest.approx([-40.0, 40.0])
+    assert model.jnt_dofadr[actuator.trnid[0]] == model.joint('theta1_joint').dofadr[0]
+    scene.reset()
+    scene.command_motor(position=scene.motor_target + 0.5)  # far: saturates
+    scene.step(20)
+    assert scene.motor_torque() == pytest.approx(float(scene.data.actuator_force[actuator.id]))
+    assert abs(scene.motor_torque()) <= 40.0 + 1e-9
+    scene.command_motor(effort=5.0)
+    scene.step(5)
+    assert abs(scene.motor_torque()) == pytest.approx(5.0)
+    scene.command_motor(effort=1e3)  # clamped to the peak
+    assert model.actuator_forcerange[actuator.id] == pytest.approx([-40.0, 40.0])
+    with pytest.raises(ValueError, match='position'):
+        scene.command_motor(position=float('nan'))
+    scene.reset()
+
+
+def test_total_mass_is_the_system_mass_plus_the_object(params):
+    for name, mass in (('sphere', params.objects.sphere_mass),
+                       ('cylinder', params.objects.cylinder_mass)):
+        model = mujoco.MjModel.from_xml_string(build_mjcf(params, object_name=name))
+        assert float(model.body('object').mass[0]) == pytest.approx(mass)
+        assert float(np.sum(model.body_mass)) == pytest.approx(
+            params.dynamics.system_mass + mass)
+
+
+def test_objects_have_table_1_sizes(params):
+    o = params.objects
+    vertices = pentagonal_prism_vertices(o.prism_side, SceneOptions().prism_length)
+    assert vertices[:, 2].min() == pytest.approx(0.0)  # one face down on z = 0
+    # One end's five vertices, in order around the pentagon, are 64 mm apart.
+    end = vertices[vertices[:, 0] < 0.0]
+    hull = end[:, 1:] - end[:, 1:].mean(axis=0)
+    order = np.argsort(np.arctan2(hull[:, 1], hull[:, 0]))
+    ring = hull[order]
+    edges = np.linalg.norm(ring - np.roll(ring, 1, axis=0), axis=1)
+    assert edges == pytest.approx(np.full(5, o.prism_side))
+    prism = mujoco.MjModel.from_xml_string(build_mjcf(params, object_name='prism'))
+    assert float(prism.body('object').mass[0]) == pytest.approx(o.prism_mass)
+    cylinder = mujoco.MjModel.from_xml_string(build_mjcf(params, object_name='cylinder'))
+    assert cylinder.geom('object_geom').size[:2] == pytest.approx(
+        [0.5 * o.cylinder_diameter, 0.5 * o.cylinder_length])
+    sphere = mujoco.MjModel.from_xml_string(build_mjcf(params, object_name='sphere'))
+    assert sphere.geom('object_geom').size[0] == pytest.approx(0.5 * o.sphere_diameter)
+
+
+def test_irregular_object_is_seeded(params):
+    same = [build_mjcf(params, object_name='irregular', irregular_seed=3) for _ in range(2)]
+    other = build_mjcf(params, object_name='irregular', irregular_seed=4)
+    assert same[0] == same[1]
+    assert same[0] != other
+
+
+def test_only_phalanges_and_the_environment_collide(scene):
+    model = scene.model
+
+    def collide(a, b):
+        ga, gb = model.geom(a), model.geom(b)
+        return bool((ga.contype & gb.conaffinity) or (gb.contype & ga.conaffinity))
+
+    assert collide('left_proximal_geom', 'object_geom')
+    assert collide('right_distal_geom', 'object_geom')
+    assert collide('left_distal_geom', 'right_distal_geom')
+    assert collide('object_geom', 'ground')
+    assert not collide('l2', 'l3')
+    assert not collide('l8', 'object_geom')
+    assert not collide('left_l15_geom', 'left_proximal_geom')
+    friction = load_parameters().dynamics.static_friction
+    assert model.geom('object_geom').friction[0] == pytest.approx(friction)
+    assert model.geom('left_middle_geom').friction[0] == pytest.approx(friction)
+
+
+def test_builder_rejects_bad_options():
+    with pytest.raises(ValueError, match='object_name'):
+        build_mjcf(object_name='banana')
+    with pytest.raises(ValueError, match='unknown scene option'):
+        build_mjcf(slider_spring=3.0)
+    with pytest.raises(ValueError, match='motor_torque_limit'):
+        SceneOptions(motor_torque_limit=-1.0)
+    with pytest.raises(ValueError, match='constraint_timeconst'):
+        SceneOptions(timestep=0.001, constraint_timeconst=0.001)
+
+
+def test_xml_explains_its_modelling_choices():
+    text = build_mjcf()
+    for phrase in ('springref = -tau_s1 / k1', 'one coefficient per contact', 'connect',
+                   'pin in the slot', 'about -y', 'preload'):
+        assert phrase in text, phrase
+
+
+def test_writer_writes_a_file_mujoco_loads(tmp_path):
+    output = tmp_path / 'scene' / 'umlm_scene.xml'
+    assert main(['--output', str(output), '--object', 'cylinder']) == 0
+    model = mujoco.MjModel.from_xml_path(str(output))
+    assert model.geom('object_geom').type == mujoco.mjtGeom.mjGEOM_CYLINDER
+
+
+def test_writer_runs_as_a_module(tmp_path):
+    output = tmp_path / 'umlm_scene.xml'
+    result = subprocess.run(
+        [sys.executable, '-m', 'umlm_ros.sim.mjcf', '--output', str(output)],
+        capture_output=True, text=True, timeout=60, check=False,
+    )
+    assert result.returncode == 0, result.stderr
+    mujoco.MjModel.from_xml_path(str(output))
+
+
+def test_writer_reports_bad_arguments(tmp_path, capsys):
+    assert main(['--output', str(tmp_path / 'x.xml'), '--gripper-group', 'Z']) == 2
+    assert 'gripper_group' in capsys.readouterr().err
