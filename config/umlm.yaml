@@ -20,16 +20,16 @@
       theta4_right_stop: 0.20943951023931956  # assumption: 12 deg (toggle is at 9.27 deg)
 
     gripper_input:
-      l9_open: 0.1192            # assumption: 119.2 mm
-      l10: 0.0207                # assumption: 20.7 mm
-      l11: 0.0744                # assumption: 74.4 mm
-      l12: 0.0547                # assumption: 54.7 mm
-      alpha: -2.1240657000395623 # assumption: -121.7 deg
-      l13: 0.0424                # assumption: 42.4 mm
-      l14: 0.0709                # assumption: 70.9 mm
-      l15: 0.0774                # assumption: 77.4 mm
-      l17: 0.0248                # assumption: 24.8 mm
-      theta10: 0.5829399015450371  # assumption: 33.4 deg
+      l9_open: 0.09907            # assumption: 99.07 mm
+      l10: 0.02914                # assumption: 29.14 mm
+      l11: 0.06814                # assumption: 68.14 mm
+      l12: 0.05012                # assumption: 50.12 mm
+      alpha: -0.20472712125893486 # assumption: -11.73 deg
+      l13: 0.05119                # assumption: 51.19 mm
+      l14: 0.02784                # assumption: 27.84 mm
+      l15: 0.07926                # assumption: 79.26 mm
+      l17: 0.07126                # assumption: 71.26 mm
+      theta10: 0.9456193887305278  # assumption: 54.18 deg
 
     finger:
       l18: 0.0383                # Sec. 5: 38.3 mm

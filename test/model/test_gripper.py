@@ -214,11 +214,11 @@ def test_property_finger_closure_and_transmission(params, alpha2, alpha3):
 
 
 def test_gripper_input_transmits_well_over_the_stroke(gripper_input):
-    """docs/model.md states: bell crank >= 40 deg, drive coupler >= 30 deg for groups A, B."""
+    """docs/model.md states: bell crank >= 55 deg, drive coupler >= 29 deg for groups A, B."""
     state = gripper_input.solve(np.linspace(0.0, gripper_input.slider_stroke, 2001))
     angles = gripper_input.transmission_angles(state)
-    assert np.degrees(angles["bell_crank"].min()) >= 40.0
-    assert np.degrees(angles["drive"].min()) >= 30.0
+    assert np.degrees(angles["bell_crank"].min()) >= 55.0
+    assert np.degrees(angles["drive"].min()) >= 29.0
 
 
 def test_finger_transmission_angles_stay_away_from_dead_points(finger):

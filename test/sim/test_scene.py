@@ -1,8 +1,8 @@
 """The simulated mechanism against the model layer's kinematics, loop closure and determinism.
 
 Topology is never scripted: in topology 1 the slider stays at its left stop because its
-preloaded spring holds it there; for topology 2 a ballast on the arm makes the arm's weight
-push the slider off its stop (the motor then holds the arm with the slider between the stops).
+preloaded spring holds it there; topology 2 comes from the calibrated torque ramp
+(test/sim/conftest.py, test_calibration.py), or from a known push on the slider.
 """
 
 import math
@@ -17,10 +17,6 @@ from umlm_ros.sim.scene import UMLMScene
 DESCEND_LOOP_BOUND = 0.5e-3  # m, issue 4
 ANGLE_TOLERANCE = math.radians(0.5)  # issue 4: same theta1 -> theta0 / theta4 within 0.5 deg
 TRAVEL_TOLERANCE = 1e-3  # m, issue 4: slider travel within 1 mm
-# Ballast (kg, at the end of the rail) that makes the arm heavy enough to push the slider off
-# its left stop in free air: the stop lets go when the arm's weight needs more than the
-# preload, here at about 8.3 kg with the default 170 N.
-TOPOLOGY_2_BALLAST = 10.0
 
 
 @pytest.fixture(scope='module')
@@ -92,19 +88,15 @@ def snapshot(scene):
 
 
 @pytest.fixture(scope='module')
-def heavy_arm():
-    """Quasi-static states with the slider pushed off its stop by the arm's own weight.
+def ramp_states(torque_ramp):
+    """Torque-ramp states in topology 2 before the fingers touch the sphere (at about 12 mm).
 
-    Nothing else holds the slider but the grip: without an object the fingertips meet and
-    press each other (fingers_collide), which stops the slider mid-stroke.
+    Once they grip, the loads strain the soft loop constraints by a few tenths of a degree;
+    the kinematic comparison is for the unloaded mechanism.
     """
-    scene = UMLMScene.from_parameters(arm_ballast_mass=TOPOLOGY_2_BALLAST)
-    states = []
-    for target in (150.0, 140.0, 120.0, 100.0):
-        scene.command_motor(position=math.radians(target), velocity=0.5)
-        scene.step_for(3.0)
-        states.append(snapshot(scene))
-    return states
+    states = [q for q in torque_ramp.states if 1e-3 < q['slider'] < 10e-3]
+    assert len(states) > 50
+    return states[::10]
 
 
 @pytest.fixture(scope='module')
@@ -115,7 +107,9 @@ def pushed_slider(kin):
     with the default (light) arm the slider settles there; the fingers do not collide with
     each other, so they stay free (alpha2 = alpha3 = 0) over the stroke.
     """
-    scene = UMLMScene.from_parameters(fingers_collide=False)
+    # A light, frictionless arm: the push alone decides the travel (a kinematic check).
+    scene = UMLMScene.from_parameters(fingers_collide=False, arm_ballast_mass=0.0,
+                                      arm_pivot_friction=0.0)
     stiffness = kin.params.dynamics.slider_spring_stiffness
     joint = scene.model.joint('slider_joint')
     preload = stiffness * (0.0 - scene.model.qpos_spring[joint.qposadr[0]])
@@ -138,14 +132,7 @@ def pushed_slider(kin):
     return states
 
 
-def test_topology_2_emerges_when_the_arm_outweighs_the_slider_preload(heavy_arm, kin):
-    for q in heavy_arm:
-        assert 5e-3 < q['slider'] < kin.arm.slider_stroke - 5e-3
-        assert abs(q['slider_speed']) < 5e-3
-        assert q['loop_error'] <= DESCEND_LOOP_BOUND
-
-
-@pytest.mark.parametrize('states', ['heavy_arm', 'pushed_slider'])
+@pytest.mark.parametrize('states', ['ramp_states', 'pushed_slider'])
 def test_theta4_and_slider_travel_agree_with_the_model_in_topology_2(states, kin, request):
     for q in request.getfixturevalue(states):
         assert 1e-3 < q['slider'] < kin.arm.slider_stroke - 1e-3
@@ -154,7 +141,7 @@ def test_theta4_and_slider_travel_agree_with_the_model_in_topology_2(states, kin
         assert abs(q['slider'] - float(kin.arm.slider_travel(q['theta4']))) < TRAVEL_TOLERANCE
 
 
-@pytest.mark.parametrize('states', ['heavy_arm', 'pushed_slider'])
+@pytest.mark.parametrize('states', ['ramp_states', 'pushed_slider'])
 def test_gripper_input_agrees_with_the_model_for_the_simulated_travel(states, kin, request):
     for q in request.getfixturevalue(states):
         state = kin.gripper_input.solve(q['slider'])

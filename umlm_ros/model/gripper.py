@@ -48,8 +48,8 @@ def transmission_angle(first: FloatArray, second: FloatArray) -> FloatArray:
     return np.arcsin(np.sqrt(np.clip(1.0 - cosine**2, 0.0, 1.0)))
 
 # Assembly modes (planar.circle_intersection), chosen with the geometry in docs/model.md.
-BELL_CRANK_BRANCH = -1  # Q right of (slider pin -> bell-crank pivot)
-DRIVE_BRANCH = -1  # input-link midpoint right of (pusher pin -> left MCP)
+BELL_CRANK_BRANCH = 1  # Q left of (slider pin -> bell-crank pivot)
+DRIVE_BRANCH = 1  # input-link midpoint left of (pusher pin -> left MCP)
 LOOP2_BRANCH = 1  # N left of (M -> S), in the finger frame
 LOOP1_BRANCH = 1  # K left of (O -> N), in the finger frame
 

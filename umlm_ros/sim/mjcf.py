@@ -69,9 +69,17 @@ class SceneOptions:
     object_quat_wxyz: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
     """Object orientation, quaternion (w, x, y, z), MuJoCo order. The default lays the
     cylinder and the prism with their axes along world x, under the arm."""
-    support_height: float = 0.0
-    """Height of a fixed pedestal under the default object position, m (0: none). With
-    h_base = 0.3 m the open fingertips never come lower than about 0.12 m above the ground."""
+    support_height: float | None = None
+    """Height of a fixed pedestal under the object, m. None (default): the height that puts the
+    default object's centre at the grasp centre of the pre-grasp pose (below), or no pedestal
+    when ``object_pos`` is given; 0: no pedestal.
+    With h_base = 0.3 m the open fingertips never come lower than about 0.12 m above the
+    ground, so objects stand on a pedestal, as on the paper's target vehicle (y_veh, Eq. 20)."""
+    grasp_depth: float = 0.095
+    """Depth of the grasp centre below the bell-crank pivot O3 along -y3, m: where the default
+    object's centre sits at the pre-grasp pose. At 95 mm the open proximal phalanges
+    (alpha1 = 55 deg) clear a 100 mm sphere by about 5 mm, and the fingertips reach 40 mm below
+    its centre."""
     prism_length: float = 0.100
     """Pentagonal prism length, m (assumption: the paper gives only the 64 mm side)."""
     irregular_size: float = 0.090
@@ -87,7 +95,7 @@ class SceneOptions:
     """Initial vehicle position along world x, m."""
 
     slider_preload: float = 170.0
-    """Slider spring force at the left stop, N (*calibrate*). 170 N is the force that
+    """Slider spring force at the left stop, N (calibrated). 170 N is the force that
     12.6 N*m at joint A transmits to the slider at the pre-grasp pose by virtual work
     (|d travel / d theta1| = 74.3 mm/rad, Eqs. 4 and 7), gravity and friction ignored."""
 
@@ -113,9 +121,13 @@ class SceneOptions:
     bar_linear_density: float = 1.5
     """Mass per length of the arm bars l2, l3, l4, l7, l8 and the rail, kg/m (*calibrate*;
     an aluminium tube about 30 x 15 mm with its joints)."""
-    arm_ballast_mass: float = 0.0
-    """A lumped mass on the arm at the end of the rail, above the palm, kg (*calibrate*: the
-    arm's weight decides whether the motor first lifts the arm or first moves the slider)."""
+    arm_ballast_mass: float = 4.0
+    """A lumped mass on the arm at the end of the rail, above the palm, kg (calibrated with
+    ``arm_pivot_friction`` and ``slider_preload``: docs/simulation.md, "Calibration")."""
+    arm_pivot_friction: float = 55.0
+    """Dry friction torque at the arm pivot G, N*m (``frictionloss`` of theta0_joint;
+    calibrated). Without it no mass distribution gives the paper's order "slider first, lift
+    after the lock": see docs/simulation.md, "Calibration"."""
     slider_mass: float = 0.30
     """Slider 7 with its carriage, kg (*calibrate*)."""
     gripper_link_mass: float = 0.05
@@ -172,13 +184,20 @@ class SceneOptions:
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} = {value!r} must be a finite positive number")
         non_negative = (
-            "slider_preload", "motor_kv", "motor_armature", "vehicle_kv", "support_height",
+            "slider_preload", "motor_kv", "motor_armature", "vehicle_kv", "grasp_depth",
             "finger_joint_damping", "joint_damping", "ground_friction", "arm_ballast_mass",
+            "arm_pivot_friction",
         )
         for name in non_negative:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} = {value!r} must be a finite number >= 0")
+        if self.support_height is not None and not (
+            math.isfinite(self.support_height) and self.support_height >= 0.0
+        ):
+            raise ValueError(
+                f"support_height = {self.support_height!r} must be None or a finite number >= 0"
+            )
         if self.constraint_timeconst is not None and not (
             self.constraint_timeconst >= 2.0 * self.timestep
         ):
@@ -420,12 +439,32 @@ def _finger(
     ])
 
 
+def grasp_centre(params: UMLMParameters, options: SceneOptions) -> FloatArray:
+    """World point ``grasp_depth`` below O3 along -y3 at the pre-grasp pose, m."""
+    pregrasp = assemble(params, options.theta1_pregrasp, options.vehicle_x)
+    return pregrasp.o3.point(np.array([0.0, -options.grasp_depth]))
+
+
+def support_top(params: UMLMParameters, options: SceneOptions, shape: ObjectShape) -> float:
+    """Height of the pedestal's top, m (see :attr:`SceneOptions.support_height`)."""
+    if options.support_height is not None:
+        return float(options.support_height)
+    if options.object_pos is not None:
+        return 0.0  # a placed object gets a pedestal only when support_height says so
+    top = float(grasp_centre(params, options)[2]) - shape.rest_height
+    if top < 0.0:
+        raise ValueError(
+            f"the {shape.name} cannot reach the grasp centre: it would need a pedestal "
+            f"{-top * 1e3:.1f} mm below the ground (lower grasp_depth or theta1_pregrasp)"
+        )
+    return top
+
+
 def _default_object_pos(
     params: UMLMParameters, options: SceneOptions, shape: ObjectShape
 ) -> FloatArray:
-    pregrasp = assemble(params, options.theta1_pregrasp, options.vehicle_x)
-    tips = 0.5 * (pregrasp.fingers["left"].points["tip"] + pregrasp.fingers["right"].points["tip"])
-    return np.array([tips[0], 0.0, options.support_height + shape.rest_height])
+    centre = grasp_centre(params, options)
+    return np.array([centre[0], 0.0, support_top(params, options, shape) + shape.rest_height])
 
 
 def scene_options(options: SceneOptions | None = None, **overrides: object) -> SceneOptions:
@@ -562,12 +601,14 @@ def _assets_and_world(
     ET.SubElement(world, "light", {"pos": "0.5 -1.5 2.5", "dir": "0 0.5 -1"})
     ET.SubElement(world, "geom", {"name": "ground", "class": "environment", "type": "plane",
                                   "size": "3 3 0.05", "material": "grid"})
-    if options.support_height > 0.0:
-        builder.comment(world, "Pedestal under the default object position.")
-        top = options.support_height
+    top = support_top(builder.assembly.params, options, shape)
+    if top > 0.0:
+        builder.comment(world, "Pedestal under the object (the target vehicle of Eq. 20): a post "
+                               "50 mm square, narrower than the objects, so that the fingers "
+                               "can close under them.")
         ET.SubElement(world, "geom", {
             "name": "pedestal", "class": "environment", "type": "box",
-            "size": _fmt([0.08, 0.08, 0.5 * top]),
+            "size": _fmt([0.025, 0.025, 0.5 * top]),
             "pos": _fmt([object_pos[0], object_pos[1], 0.5 * top]), "rgba": "0.5 0.4 0.3 1",
         })
     return world
@@ -639,7 +680,15 @@ def _arm(
         "and the palm; l7 turns about its end P (theta4, clockwise positive from the arm).",
     )
     arm_body = builder.body(vehicle, "arm", pts["G"], "vehicle")
-    builder.joint(arm_body, "theta0_joint", ccw, a.angles["theta0"])
+    if options.arm_pivot_friction > 0.0:
+        builder.comment(arm_body, "Dry friction at G: it holds theta0 while the slider travels "
+                                  "(calibrated, docs/simulation.md).")
+    # solreffriction as stiff as the loops: MuJoCo's default lets a loaded dry-friction joint
+    # creep, which would let the arm drift up or down during a grasp.
+    builder.joint(arm_body, "theta0_joint", ccw, a.angles["theta0"],
+                  frictionloss=_fmt(options.arm_pivot_friction),
+                  solreffriction=_fmt([options.timeconst, 1.0]),
+                  solimpfriction=_fmt(options.constraint_solimp))
     builder.bar(arm_body, "arm", pts["G"], pts["P"], bars * arm.l8, name="l8")
     u = a.arm_axis
     rail_end = pts["P"] + (kin.arm.slider_left + gi.l9_open) * u
@@ -911,8 +960,9 @@ def _parser() -> argparse.ArgumentParser:
                         help="grasped object (default: sphere)")
     parser.add_argument("--object-pos", type=float, nargs=3, default=None,
                         metavar=("X", "Y", "Z"), help="object position in the world, m")
-    parser.add_argument("--support-height", type=float, default=0.0,
-                        help="pedestal height under the object, m (default 0: none)")
+    parser.add_argument("--support-height", type=float, default=None,
+                        help="pedestal height under the object, m (default: the height that "
+                             "puts the object at the grasp centre; 0: none)")
     parser.add_argument("--slider-preload", type=float, default=SceneOptions.slider_preload,
                         help="slider spring preload at the left stop, N")
     return parser
