@@ -17,6 +17,7 @@ CONSOLE_SCRIPTS = [
     'optimize_gripper = umlm_ros.tools.optimize_gripper:main',
     'gripper_force_figures = umlm_ros.tools.gripper_force_figures:main',
     'write_scene = umlm_ros.sim.mjcf:main',
+    'render_cycle = umlm_ros.sim.render:main',
 ]
 
 setup(

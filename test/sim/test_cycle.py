@@ -1,0 +1,60 @@
+"""A loading cycle commanded by motor positions only: grasp, lift 50 mm, hold 2 s (issue 4)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from umlm_ros.sim.cycle import CycleCommands, run_loading_cycle
+from umlm_ros.sim.scene import UMLMScene
+
+LIFT_HEIGHT = 0.050  # m, issue 4
+HOLD_SLIP = 3e-3  # m of object motion in the palm over the 2 s hold
+
+
+def _cycle(object_name):
+    scene = UMLMScene.from_parameters(object_name=object_name)
+    return run_loading_cycle(scene, CycleCommands(hold_time=2.0))
+
+
+@pytest.fixture(scope="module")
+def sphere_cycle():
+    return _cycle("sphere")
+
+
+def _lift_and_slip(record):
+    hold = record.of("hold")
+    z = np.array(record.object_position)[:, 2]
+    in_palm = np.array(record.object_in_palm)
+    return z[hold[-1]] - z[0], np.linalg.norm(in_palm[hold[-1]] - in_palm[hold[0]])
+
+
+def test_sphere_is_grasped_lifted_50_mm_and_held_2_s(sphere_cycle):
+    lift, slip = _lift_and_slip(sphere_cycle)
+    assert lift > LIFT_HEIGHT
+    # Soft contacts creep: 0.28 mm in the first 0.2 s of the hold, 0.12 mm in the last 0.2 s.
+    assert slip < HOLD_SLIP
+
+
+def test_slider_locks_before_the_arm_lifts_in_the_cycle(sphere_cycle):
+    lift = sphere_cycle.of("lift")
+    assert lift, "the arm never lifted"
+    stroke = 0.04134
+    assert sphere_cycle.joints[lift[0]]["slider"] > stroke - 0.5e-3
+    grasp = sphere_cycle.of("grasp")
+    theta0 = [sphere_cycle.joints[i]["theta0"] for i in grasp]
+    assert max(sphere_cycle.joints[i]["slider"] for i in grasp) > 0.030
+    assert np.ptp(theta0) < math.radians(1.0)
+
+
+def test_loops_stay_closed_over_the_whole_cycle(sphere_cycle):
+    assert max(sphere_cycle.loop_error) <= 0.5e-3
+
+
+@pytest.mark.parametrize("object_name", ["cylinder", "prism", "irregular"])
+@pytest.mark.xfail(strict=True, reason="open in issue 4: the default placement of the cylinder, "
+                   "prism and irregular object does not lead to a firm grasp yet "
+                   "(docs/simulation.md)")
+def test_other_objects_are_grasped_lifted_and_held(object_name):
+    lift, slip = _lift_and_slip(_cycle(object_name))
+    assert lift > LIFT_HEIGHT and slip < HOLD_SLIP

@@ -1,0 +1,105 @@
+"""A loading cycle driven by motor position commands only: descend, close, lift, hold.
+
+The motor is commanded exactly as a user would command it: a target angle, a speed and a
+torque limit. Nothing here switches the topology; which part of the mechanism moves (the arm or
+the slider) is decided by the physics of the scene, and the phase of each sample is read back
+from what moved.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from umlm_ros.sim.scene import UMLMScene
+
+PHASES = ("descend", "grasp", "lift", "hold")
+
+
+@dataclass(frozen=True)
+class CycleCommands:
+    """Motor commands of the cycle (angles in rad, speeds in rad/s, torque in N*m, time s)."""
+
+    theta1_pregrasp: float = math.radians(153.8)
+    theta1_lift: float = math.radians(96.0)
+    descend_speed: float = 0.5
+    close_speed: float = 0.3
+    torque_limit: float = 40.0
+    settle_time: float = 0.5
+    hold_time: float = 2.0
+    sample_period: float = 0.02
+
+
+@dataclass
+class CycleRecord:
+    """Samples of a cycle: time (s), commanded phase, joint positions, object and palm (m)."""
+
+    time: list[float] = field(default_factory=list)
+    phase: list[str] = field(default_factory=list)
+    joints: list[dict[str, float]] = field(default_factory=list)
+    object_position: list[np.ndarray] = field(default_factory=list)
+    object_in_palm: list[np.ndarray] = field(default_factory=list)
+    loop_error: list[float] = field(default_factory=list)
+
+    def of(self, phase: str) -> list[int]:
+        """Return the sample indices of one phase."""
+        return [i for i, name in enumerate(self.phase) if name == phase]
+
+
+def _sample(scene: UMLMScene, record: CycleRecord, phase: str) -> None:
+    data = scene.data
+    obj = data.body("object")
+    palm = data.body("palm")
+    record.time.append(scene.time)
+    record.phase.append(phase)
+    record.joints.append(scene.joint_positions())
+    record.object_position.append(obj.xpos.copy())
+    rotation = palm.xmat.reshape(3, 3)
+    record.object_in_palm.append(rotation.T @ (obj.xpos - palm.xpos))
+    record.loop_error.append(scene.loop_closure_errors().max)
+
+
+def run_loading_cycle(
+    scene: UMLMScene,
+    commands: CycleCommands | None = None,
+    on_sample: Callable[[UMLMScene, str], None] | None = None,
+) -> CycleRecord:
+    """Run descend -> close -> lift -> hold on ``scene`` and record it.
+
+    Descend: theta1 to ``theta1_pregrasp``. Close and lift are ONE command, theta1 towards
+    ``theta1_lift`` at ``close_speed``: the slider travels first and the arm lifts once it has
+    locked, as the physics decides. The recorded phase of a sample of that command is ``grasp``
+    until theta0 has risen by 1 deg, then ``lift``. Hold: the same target for ``hold_time``.
+    """
+    commands = commands or CycleCommands()
+    record = CycleRecord()
+    steps = max(1, round(commands.sample_period / scene.timestep))
+
+    def run(duration: float, phase_of: Callable[[], str]) -> None:
+        end = scene.time + duration
+        while scene.time < end - 1e-12:
+            scene.step(steps)
+            phase = phase_of()
+            _sample(scene, record, phase)
+            if on_sample is not None:
+                on_sample(scene, phase)
+
+    scene.command_motor(position=commands.theta1_pregrasp, velocity=commands.descend_speed,
+                        effort=commands.torque_limit)
+    start = scene.joint_positions()["theta1"]
+    run(abs(commands.theta1_pregrasp - start) / commands.descend_speed + commands.settle_time,
+        lambda: "descend")
+    theta0_pregrasp = scene.joint_positions()["theta0"]
+    scene.command_motor(position=commands.theta1_lift, velocity=commands.close_speed)
+
+    def grasp_or_lift() -> str:
+        rise = scene.joint_positions()["theta0"] - theta0_pregrasp
+        return "lift" if rise > math.radians(1.0) else "grasp"
+
+    run(abs(commands.theta1_lift - commands.theta1_pregrasp) / commands.close_speed
+        + commands.settle_time, grasp_or_lift)
+    run(commands.hold_time, lambda: "hold")
+    return record
