@@ -18,6 +18,7 @@ CONSOLE_SCRIPTS = [
     'gripper_force_figures = umlm_ros.tools.gripper_force_figures:main',
     'write_scene = umlm_ros.sim.mjcf:main',
     'render_cycle = umlm_ros.sim.render:main',
+    'hardware_sim = umlm_ros.nodes.hardware_sim:main',
 ]
 
 setup(

@@ -1,0 +1,138 @@
+"""In-process harness for node tests: a fresh Context, the node and a probe on one executor.
+
+test/conftest.py has already set a random ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE.
+"""
+
+import time
+
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from umlm_ros.nodes.hardware_sim import HardwareSim
+
+SPIN_TIMEOUT_S = 10.0
+
+
+class Harness:
+    """The node under test, a probe node and their executor, all on one fresh context."""
+
+    def __init__(self, context, node, probe, executor):
+        self.context = context
+        self.node = node
+        self.probe = probe
+        self.executor = executor
+        self.received = {}  # topic -> list of messages (probe subscriptions)
+
+    def spin_until(self, condition, timeout=SPIN_TIMEOUT_S):
+        """Spin until ``condition()`` is true; return whether it became true in time."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if condition():
+                return True
+            self.executor.spin_once(timeout_sec=0.02)
+        return bool(condition())
+
+    def spin_for(self, seconds):
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def listen(self, msg_type, topic):
+        """Subscribe the probe to ``topic``; messages land in ``self.received[topic]``."""
+        messages = self.received.setdefault(topic, [])
+        self.probe.create_subscription(msg_type, topic, messages.append, 10)
+        return messages
+
+    def wait_for_message(self, msg_type, topic, condition=lambda msg: True,
+                         timeout=SPIN_TIMEOUT_S):
+        """Return the first message on ``topic`` (from now) that satisfies ``condition``."""
+        messages = self.received.get(topic)
+        if messages is None:
+            messages = self.listen(msg_type, topic)
+        start = len(messages)
+        found = []
+
+        def check():
+            for msg in messages[start:]:
+                if condition(msg):
+                    found.append(msg)
+                    return True
+            return False
+
+        messages_ok = self.spin_until(check, timeout)
+        assert messages_ok, f'no matching message on {topic} within {timeout} s'
+        return found[0]
+
+    def call(self, srv_type, name, request, timeout=SPIN_TIMEOUT_S):
+        client = self.probe.create_client(srv_type, name)
+        try:
+            assert self.spin_until(lambda: client.service_is_ready(), timeout), \
+                f'service {name} did not appear'
+            future = client.call_async(request)
+            self.executor.spin_until_future_complete(future, timeout_sec=timeout)
+            assert future.done(), f'service {name} did not answer within {timeout} s'
+            return future.result()
+        finally:
+            self.probe.destroy_client(client)
+
+    def publish(self, msg_type, topic, msg, subscribers=1):
+        """Publish once the node's subscription is matched (so that the message is not lost)."""
+        publisher = self.probe.create_publisher(msg_type, topic, 10)
+        assert self.spin_until(lambda: publisher.get_subscription_count() >= subscribers), \
+            f'no subscriber on {topic}'
+        publisher.publish(msg)
+        return publisher
+
+
+def parameters(**values):
+    return [Parameter(name, value=value) for name, value in values.items()]
+
+
+@pytest.fixture
+def make_sim():
+    """Start a HardwareSim (``make_sim(real_time_factor=0.0, ...)``) on a fresh context."""
+    made = []
+
+    def make(cli_args=None, **values):
+        context = rclpy.Context()
+        rclpy.init(context=context)
+        executor = SingleThreadedExecutor(context=context)
+        node = probe = None
+        try:
+            node = HardwareSim(context=context, parameter_overrides=parameters(**values),
+                               cli_args=cli_args)
+            probe = rclpy.create_node('probe', context=context)
+            executor.add_node(node)
+            executor.add_node(probe)
+        except BaseException:
+            for item in (probe, node):
+                if item is not None:
+                    item.destroy_node()
+            executor.shutdown()
+            rclpy.try_shutdown(context=context)
+            raise
+        harness = Harness(context, node, probe, executor)
+        made.append(harness)
+        return harness
+
+    try:
+        yield make
+    finally:
+        for harness in made:
+            harness.executor.shutdown()
+            harness.probe.destroy_node()
+            harness.node.destroy_node()
+            rclpy.try_shutdown(context=harness.context)
+
+
+@pytest.fixture
+def ros_context():
+    """A fresh initialised Context, shut down after the test."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)

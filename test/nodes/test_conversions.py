@@ -1,0 +1,107 @@
+"""numpy <-> messages: quaternion order, stamps, joint states and the command readers."""
+
+import math
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import Twist
+from hypothesis import given
+from hypothesis import strategies as st
+from sensor_msgs.msg import JointState
+
+from umlm_ros.nodes.conversions import (
+    MotorCommand,
+    clock_message,
+    joint_state_arrays,
+    joint_state_message,
+    motor_command_from_joint_state,
+    motor_command_message,
+    odometry_message,
+    pose_stamped_message,
+    quat_wxyz_of,
+    quat_wxyz_to_xyzw,
+    quat_xyzw_to_wxyz,
+    stamp_ns_of,
+    time_message,
+    vector_of,
+    vehicle_speed_from_twist,
+    wrench_stamped_message,
+)
+from umlm_ros.nodes.errors import CommandError
+
+
+def test_quaternion_order_is_reordered_at_the_boundary():
+    # A quarter turn about z: MuJoCo (w, x, y, z) = (c, 0, 0, s), ROS (x, y, z, w) = (0, 0, s, c).
+    c = s = math.sqrt(0.5)
+    assert np.allclose(quat_wxyz_to_xyzw([c, 0.0, 0.0, s]), [0.0, 0.0, s, c])
+    assert np.allclose(quat_xyzw_to_wxyz([0.0, 0.0, s, c]), [c, 0.0, 0.0, s])
+    msg = pose_stamped_message(5, 'world', [1.0, 2.0, 3.0], [c, 0.0, 0.0, s])
+    o = msg.pose.orientation
+    assert (o.x, o.y, o.z, o.w) == pytest.approx((0.0, 0.0, s, c))
+    assert np.allclose(quat_wxyz_of(o), [c, 0.0, 0.0, s])
+    assert np.allclose(vector_of(msg.pose.position), [1.0, 2.0, 3.0])
+    assert msg.header.frame_id == 'world'
+
+
+@given(st.integers(min_value=0, max_value=10**15))
+def test_stamps_round_trip_in_integer_nanoseconds(stamp_ns):
+    msg = time_message(stamp_ns)
+    assert 0 <= msg.nanosec < 1_000_000_000
+    assert stamp_ns_of(msg) == stamp_ns
+    assert stamp_ns_of(clock_message(stamp_ns).clock) == stamp_ns
+
+
+def test_joint_state_round_trips_and_reuses_the_message():
+    names = ['theta1', 'slider']
+    msg = joint_state_message(7, names, np.array([1.0, 0.01]), [0.5, 0.0], [3.0, -170.0])
+    assert joint_state_arrays(msg) == {'theta1': (1.0, 0.5, 3.0), 'slider': (0.01, 0.0, -170.0)}
+    again = joint_state_message(8, names, [2.0, 0.02], [0.0, 0.0], [0.0, 0.0], out=msg)
+    assert again is msg and joint_state_arrays(msg)['theta1'][0] == 2.0
+    with pytest.raises(ValueError, match='position has 1 values, expected 2'):
+        joint_state_message(9, names, [1.0], [0.0, 0.0], [0.0, 0.0])
+
+
+def test_odometry_and_wrench_carry_frames_and_vectors():
+    odom = odometry_message(1, 'odom', 'base_link', [1.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0],
+                            [0.3, 0.0, 0.0], [0.0, 0.0, 0.1])
+    assert (odom.header.frame_id, odom.child_frame_id) == ('odom', 'base_link')
+    assert odom.pose.pose.orientation.w == 1.0
+    assert odom.twist.twist.linear.x == 0.3 and odom.twist.twist.angular.z == 0.1
+    wrench = wrench_stamped_message(1, 'left_distal', np.array([1.0, -2.0, 3.0]), [0.0, 0.0, 0.5])
+    assert wrench.header.frame_id == 'left_distal'
+    assert np.allclose(vector_of(wrench.wrench.force), [1.0, -2.0, 3.0])
+
+
+def test_motor_command_reads_fields_and_keeps_missing_ones_as_none():
+    command = motor_command_from_joint_state(
+        motor_command_message(MotorCommand(position=2.0, effort=10.0)))
+    assert command == MotorCommand(position=2.0, velocity=None, effort=10.0)
+    assert motor_command_from_joint_state(JointState(name=['theta1'])).empty
+
+
+@pytest.mark.parametrize(
+    ('fields', 'match'),
+    [
+        ({'name': ['theta0'], 'position': [1.0]}, 'expected exactly'),
+        ({'name': [], 'position': [1.0]}, 'expected exactly'),
+        ({'name': ['theta1', 'theta1'], 'position': [1.0, 1.0]}, 'expected exactly'),
+        ({'position': [1.0, 2.0]}, 'position has 2 values'),
+        ({'velocity': [math.nan]}, 'velocity = nan is not finite'),
+        ({'effort': [-math.inf]}, 'effort = -inf is not finite'),
+    ],
+)
+def test_motor_command_refuses_wrong_names_lengths_and_non_finite_values(fields, match):
+    msg = JointState(name=fields.pop('name', ['theta1']))
+    for key, value in fields.items():
+        setattr(msg, key, value)
+    with pytest.raises(CommandError, match=match):
+        motor_command_from_joint_state(msg)
+
+
+def test_twist_gives_linear_x_and_names_what_the_vehicle_ignores():
+    msg = Twist()
+    msg.linear.x, msg.angular.z = 0.4, 0.2
+    assert vehicle_speed_from_twist(msg) == (0.4, ('angular.z',))
+    msg.linear.x = math.inf
+    with pytest.raises(CommandError, match='linear.x = inf'):
+        vehicle_speed_from_twist(msg)

@@ -1,0 +1,417 @@
+"""hardware_sim in process: the topic contract, commands, bad input, services, parameters."""
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import PoseStamped, Twist, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
+
+from umlm_ros.model.parameters import default_config_path
+from umlm_ros.nodes import hardware_sim
+from umlm_ros.nodes.conversions import (
+    MotorCommand,
+    joint_state_arrays,
+    motor_command_message,
+    stamp_ns_of,
+    vector_of,
+)
+from umlm_ros.nodes.errors import CommandError, ConfigurationError
+from umlm_ros.nodes.hardware_sim import (
+    PARAMETERS,
+    HardwareSim,
+    MotorLimits,
+    check_motor_command,
+)
+from umlm_ros.sim.scene import JOINT_STATE_NAMES
+
+WRENCH_NAMES = [f'{side}_{index}' for side in ('left', 'right') for index in (1, 2, 3)]
+PHALANX_FRAMES = {f'{side}_{index}': f'{side}_{part}'
+                  for side in ('left', 'right')
+                  for index, part in ((1, 'proximal'), (2, 'middle'), (3, 'distal'))}
+
+CONTRACT_TOPICS = {
+    '/clock': 'rosgraph_msgs/msg/Clock',
+    '/umlm/joint_states': 'sensor_msgs/msg/JointState',
+    '/umlm/odom': 'nav_msgs/msg/Odometry',
+    '/umlm/sim/object_pose': 'geometry_msgs/msg/PoseStamped',
+    '/umlm/motor_command': 'sensor_msgs/msg/JointState',
+    '/umlm/cmd_vel': 'geometry_msgs/msg/Twist',
+    **{f'/umlm/sim/contact_wrench/{name}': 'geometry_msgs/msg/WrenchStamped'
+       for name in WRENCH_NAMES},
+}
+CONTRACT_SERVICES = {
+    '/umlm/sim/reset': 'std_srvs/srv/Trigger',
+    '/umlm/sim/pause': 'std_srvs/srv/SetBool',
+}
+HOME_THETA1 = math.radians(60.0)
+
+
+def parameters(**values):
+    return [Parameter(name, value=value) for name, value in values.items()]
+
+
+def graph(node):
+    topics = dict(node.get_topic_names_and_types())
+    services = dict(node.get_service_names_and_types())
+    return topics, services
+
+
+def contract_visible(node, topics, services, prefix='/umlm'):
+    found_topics, found_services = graph(node)
+    wanted = {name.replace('/umlm', prefix, 1): kind for name, kind in topics.items()}
+    wanted_services = {name.replace('/umlm', prefix, 1): kind for name, kind in services.items()}
+    return all(found_topics.get(name) == [kind] for name, kind in wanted.items()) and all(
+        found_services.get(name) == [kind] for name, kind in wanted_services.items())
+
+
+def latest_joints(sim, condition=lambda joints, msg: True, timeout=10.0):
+    msg = sim.wait_for_message(
+        JointState, '/umlm/joint_states',
+        lambda m: condition(joint_state_arrays(m), m), timeout=timeout)
+    return joint_state_arrays(msg), msg
+
+
+def test_every_topic_and_service_appears_with_the_contract_names_and_types(make_sim):
+    sim = make_sim(real_time_factor=1.0)
+    assert sim.spin_until(lambda: contract_visible(sim.probe, CONTRACT_TOPICS,
+                                                   CONTRACT_SERVICES)), graph(sim.probe)
+    assert sim.node.get_fully_qualified_name() == '/umlm/hardware_sim'
+
+
+def test_joint_states_name_every_joint_with_sane_values(make_sim):
+    sim = make_sim(real_time_factor=2.0)
+    joints, msg = latest_joints(sim)
+    assert list(msg.name) == list(JOINT_STATE_NAMES)
+    values = np.array(list(joints.values()))
+    assert np.all(np.isfinite(values))
+    theta1, _, theta1_torque = joints['theta1']
+    assert theta1 == pytest.approx(HOME_THETA1, abs=math.radians(1.0))
+    assert 0.0 < abs(theta1_torque) <= sim.node.limits.peak_torque  # it holds the arm
+    assert abs(joints['slider'][0]) < 1e-3  # at the left stop, m
+    assert joints['slider'][2] < 0.0  # the preloaded spring pushes it to the left stop
+    assert joints['theta0'][0] == pytest.approx(
+        sim.node._scene.joint_positions()['theta0'], abs=math.radians(2.0))
+    assert stamp_ns_of(msg.header.stamp) > 0
+
+
+def test_clock_advances_and_stamps_the_state(make_sim):
+    sim = make_sim(real_time_factor=0.0, publish_rate=50.0)
+    clocks = sim.listen(Clock, '/clock')
+    assert sim.spin_until(lambda: len(clocks) >= 5)
+    stamps = [stamp_ns_of(msg.clock) for msg in clocks]
+    assert all(later > earlier for earlier, later in zip(stamps, stamps[1:], strict=False))
+    # 50 Hz of sim time: every stamp is a multiple of 20 ms.
+    assert all(stamp % 20_000_000 == 0 for stamp in stamps)
+    _, msg = latest_joints(sim)
+    assert stamp_ns_of(msg.header.stamp) % 20_000_000 == 0
+
+
+def test_real_time_factor_paces_the_clock(make_sim):
+    sim = make_sim(real_time_factor=2.0)
+    first = sim.wait_for_message(Clock, '/clock')
+    start_wall = time.monotonic()
+    sim.spin_for(1.0)
+    last = sim.wait_for_message(Clock, '/clock')
+    elapsed_wall = time.monotonic() - start_wall
+    simulated = (stamp_ns_of(last.clock) - stamp_ns_of(first.clock)) / 1e9
+    assert simulated / elapsed_wall == pytest.approx(2.0, rel=0.2)
+
+
+def test_run_time_change_of_real_time_factor_is_validated(make_sim):
+    sim = make_sim(real_time_factor=1.0)
+    refused = sim.node.set_parameters([Parameter('real_time_factor', value=-1.0)])[0]
+    assert not refused.successful and 'real_time_factor' in refused.reason
+    read_only = sim.node.set_parameters([Parameter('timestep', value=0.001)])[0]
+    assert not read_only.successful
+    accepted = sim.node.set_parameters([Parameter('real_time_factor', value=0.0)])[0]
+    assert accepted.successful
+    assert sim.node.config.real_time_factor == 0.0
+    # Flat out now: well above 1x.
+    first = sim.wait_for_message(Clock, '/clock')
+    start = time.monotonic()
+    sim.spin_for(0.5)
+    last = sim.wait_for_message(Clock, '/clock')
+    assert (stamp_ns_of(last.clock) - stamp_ns_of(first.clock)) / 1e9 > 2.0 * (
+        time.monotonic() - start)
+
+
+def test_motor_command_moves_theta1_and_lowers_the_arm(make_sim):
+    sim = make_sim(real_time_factor=0.0)
+    before, _ = latest_joints(sim)
+    target = math.radians(90.0)
+    sim.publish(JointState, '/umlm/motor_command',
+                motor_command_message(MotorCommand(position=target, velocity=2.0)))
+    after, _ = latest_joints(
+        sim, lambda joints, msg: abs(joints['theta1'][0] - target) < math.radians(0.5))
+    assert sim.node.motor_target == pytest.approx(target)
+    # Paper's signs (Fig. 3): theta1 increasing lowers the arm, theta0 decreasing.
+    assert after['theta0'][0] < before['theta0'][0] - math.radians(5.0)
+
+
+def bad_motor_commands():
+    def state(**fields):
+        msg = JointState()
+        msg.name = fields.pop('name', ['theta1'])
+        for key, value in fields.items():
+            setattr(msg, key, value)
+        return msg
+
+    return {
+        'NaN position': state(position=[math.nan]),
+        'inf speed': state(position=[2.0], velocity=[math.inf]),
+        'NaN torque': state(effort=[math.nan]),
+        'wrong name': state(name=['theta0'], position=[2.0]),
+        'two names': state(name=['theta1', 'theta0'], position=[2.0, 1.0]),
+        'no name': state(name=[], position=[2.0]),
+        'two positions for one name': state(position=[2.0, 2.1]),
+        'negative speed': state(position=[2.0], velocity=[-1.0]),
+        'zero speed': state(position=[2.0], velocity=[0.0]),
+        'negative torque limit': state(position=[2.0], effort=[-5.0]),
+    }
+
+
+def test_bad_motor_commands_are_dropped_and_leave_the_target_alone(make_sim):
+    sim = make_sim(real_time_factor=0.0)
+    target = sim.node.motor_target
+    torque_limit = sim.node.motor_torque_limit
+    bad = bad_motor_commands()
+    publisher = sim.publish(JointState, '/umlm/motor_command', JointState(name=['theta1']))
+    for msg in bad.values():
+        publisher.publish(msg)
+    assert sim.spin_until(lambda: sim.node.rejected['motor_command'] == len(bad)), \
+        sim.node.rejected
+    clock = sim.wait_for_message(Clock, '/clock')  # still publishing
+    later = sim.wait_for_message(
+        Clock, '/clock', lambda msg: stamp_ns_of(msg.clock) > stamp_ns_of(clock.clock))
+    assert later
+    assert sim.node.motor_target == target
+    assert sim.node.motor_torque_limit == torque_limit
+    joints, _ = latest_joints(sim)
+    assert np.all(np.isfinite(np.array(list(joints.values()))))
+    assert joints['theta1'][0] == pytest.approx(HOME_THETA1, abs=math.radians(1.0))
+
+
+def test_limits_beyond_the_motor_are_clamped_and_applied(make_sim):
+    sim = make_sim(real_time_factor=0.0)
+    peak = sim.node.limits.peak_torque
+    sim.publish(JointState, '/umlm/motor_command', motor_command_message(
+        MotorCommand(position=100.0, velocity=1e3, effort=10 * peak)))
+    assert sim.spin_until(lambda: sim.node.motor_torque_limit == peak
+                          and sim.node.motor_target == sim.node.limits.position_high)
+    assert sim.node.rejected['motor_command:clamped'] == 3
+    assert sim.node.rejected['motor_command'] == 0
+    # A torque limit below the peak is applied as is; missing fields keep their values.
+    sim.publish(JointState, '/umlm/motor_command',
+                motor_command_message(MotorCommand(effort=5.0)))
+    assert sim.spin_until(lambda: sim.node.motor_torque_limit == 5.0)
+    assert sim.node.motor_target == sim.node.limits.position_high
+
+
+def test_check_motor_command_clamps_to_the_motor_and_refuses_what_makes_no_sense():
+    limits = MotorLimits(position_low=1.0, position_high=4.0, peak_torque=40.0,
+                         peak_speed=3.0, vehicle_speed=1.0)
+    command, notes = check_motor_command(MotorCommand(5.0, 10.0, 100.0), limits)
+    assert command == MotorCommand(4.0, 3.0, 40.0)
+    assert len(notes) == 3 and 'clamped to 40 N*m' in notes[2]
+    assert check_motor_command(MotorCommand(2.0, 1.0, 0.0), limits) == (
+        MotorCommand(2.0, 1.0, 0.0), [])
+    with pytest.raises(CommandError, match='speed limit'):
+        check_motor_command(MotorCommand(velocity=-1.0), limits)
+    with pytest.raises(CommandError, match='torque limit'):
+        check_motor_command(MotorCommand(effort=-1.0), limits)
+
+
+def test_cmd_vel_drives_the_vehicle_and_bad_speeds_are_refused(make_sim):
+    sim = make_sim(real_time_factor=0.0)
+    start = sim.wait_for_message(Odometry, '/umlm/odom')
+    assert (start.header.frame_id, start.child_frame_id) == ('odom', 'base_link')
+    publisher = sim.publish(Twist, '/umlm/cmd_vel', Twist())
+    nan = Twist()
+    nan.linear.x = math.nan
+    publisher.publish(nan)
+    assert sim.spin_until(lambda: sim.node.rejected['cmd_vel'] == 1)
+    assert sim.node.vehicle_command == 0.0
+    forward = Twist()
+    forward.linear.x = 0.3
+    publisher.publish(forward)
+    moved = sim.wait_for_message(
+        Odometry, '/umlm/odom', lambda msg: msg.pose.pose.position.x > start.pose.pose.position.x
+        + 0.05)
+    assert moved.twist.twist.linear.x == pytest.approx(0.3, abs=0.05)
+    joints, _ = latest_joints(sim)
+    assert joints['vehicle_x'][0] > 0.05
+    too_fast = Twist()
+    too_fast.linear.x = -50.0
+    publisher.publish(too_fast)
+    assert sim.spin_until(lambda: sim.node.vehicle_command == -sim.node.limits.vehicle_speed)
+
+
+def test_pause_stops_the_clock_and_resume_restarts_it(make_sim):
+    sim = make_sim(real_time_factor=0.0)
+    sim.wait_for_message(Clock, '/clock')
+    paused = sim.call(SetBool, '/umlm/sim/pause', SetBool.Request(data=True))
+    assert paused.success and paused.message.startswith('paused'), paused.message
+    assert sim.node.paused
+    stopped_at = sim.node.sim_time_ns()
+    clocks = sim.listen(Clock, '/clock')
+    sim.spin_for(0.3)
+    clocks.clear()
+    sim.spin_for(0.3)
+    assert clocks == [] and sim.node.sim_time_ns() == stopped_at
+    again = sim.call(SetBool, '/umlm/sim/pause', SetBool.Request(data=True))
+    assert again.success and again.message.startswith('already paused')
+    resumed = sim.call(SetBool, '/umlm/sim/pause', SetBool.Request(data=False))
+    assert resumed.success and resumed.message.startswith('running')
+    assert sim.spin_until(lambda: any(stamp_ns_of(m.clock) > stopped_at for m in clocks))
+
+
+def test_reset_returns_to_the_keyframe_and_replaces_the_object(make_sim):
+    sim = make_sim(real_time_factor=0.0)
+    initial_object = sim.wait_for_message(PoseStamped, '/umlm/sim/object_pose')
+    assert initial_object.header.frame_id == 'world'
+    sim.publish(JointState, '/umlm/motor_command',
+                motor_command_message(MotorCommand(position=math.radians(120.0), velocity=3.0)))
+    latest_joints(sim, lambda joints, msg: joints['theta1'][0] > math.radians(100.0))
+    scene = sim.node._scene
+    address = scene.model.joint('object_joint').qposadr[0]
+
+    def push_object_aside():  # runs on the physics thread, like every request
+        scene.data.qpos[address] += 0.2
+
+    assert sim.node._post(push_object_aside).done.wait(5.0)
+    x0 = initial_object.pose.position.x
+    sim.wait_for_message(PoseStamped, '/umlm/sim/object_pose',
+                         lambda msg: msg.pose.position.x > x0 + 0.1)
+    before_reset = sim.node.sim_time_ns()
+    answer = sim.call(Trigger, '/umlm/sim/reset', Trigger.Request())
+    assert answer.success and 'reset' in answer.message, answer.message
+    assert sim.node.motor_target == pytest.approx(HOME_THETA1)
+    # The clock keeps running across the reset: it happened at or after before_reset.
+    reset_at = sim.node.last_reset_ns
+    assert reset_at >= before_reset > 0
+    joints, _ = latest_joints(sim, lambda joints, msg: stamp_ns_of(msg.header.stamp) > reset_at)
+    assert joints['theta1'][0] == pytest.approx(HOME_THETA1, abs=math.radians(2.0))
+    pose = sim.wait_for_message(PoseStamped, '/umlm/sim/object_pose',
+                                lambda msg: stamp_ns_of(msg.header.stamp) > reset_at)
+    assert np.allclose(vector_of(pose.pose.position), vector_of(initial_object.pose.position),
+                       atol=2e-3)
+
+
+def test_contact_wrenches_are_zero_without_contact_and_framed_by_their_phalanx(make_sim):
+    sim = make_sim(real_time_factor=0.0)
+    for name in WRENCH_NAMES:
+        msg = sim.wait_for_message(WrenchStamped, f'/umlm/sim/contact_wrench/{name}')
+        assert msg.header.frame_id == PHALANX_FRAMES[name]
+        assert np.all(vector_of(msg.wrench.force) == 0.0)
+        assert np.all(vector_of(msg.wrench.torque) == 0.0)
+
+
+def test_namespace_remap_moves_every_relative_name_but_not_clock(make_sim):
+    sim = make_sim(cli_args=['--ros-args', '-r', '__ns:=/other'], real_time_factor=1.0)
+    assert sim.node.get_fully_qualified_name() == '/other/hardware_sim'
+    assert sim.spin_until(lambda: contract_visible(sim.probe, CONTRACT_TOPICS,
+                                                   CONTRACT_SERVICES, prefix='/other'))
+    topics, _ = graph(sim.probe)
+    assert not any(name.startswith('/umlm/') for name in topics)
+    assert '/clock' in topics
+
+
+@pytest.mark.parametrize(
+    ('values', 'named', 'allowed'),
+    [
+        ({'real_time_factor': -1.0}, 'real_time_factor', '[0, 100]'),
+        ({'real_time_factor': 1}, 'real_time_factor', 'DOUBLE'),
+        ({'timestep': 0.1}, 'timestep', '[0.0001, 0.002] s'),
+        ({'publish_rate': 0.0}, 'publish_rate', '[1, 1000] Hz'),
+        ({'publish_rate': 1000.0, 'timestep': 0.002}, 'publish_rate', '[1, 500] Hz'),
+        ({'seed': -3}, 'seed', '[0, 2147483647]'),
+        ({'support_height': -0.1}, 'support_height', '[0, 1] m'),
+        ({'object': 'cube'}, 'object', 'sphere, cylinder, prism, irregular'),
+        ({'object_position': [0.5, 0.0]}, 'object_position', '3 values'),
+        ({'object_position': [0.5, math.nan, 0.2]}, 'object_position', '3 values'),
+        ({'gripper_group': 'Z'}, 'gripper_group', 'A, B'),
+        ({'params_files': ['/nonexistent/umlm.yaml']}, 'params_files', 'cannot read'),
+    ],
+)
+def test_a_bad_parameter_is_refused_with_its_name_and_allowed_values(
+    ros_context, values, named, allowed
+):
+    with pytest.raises(ConfigurationError, match=f'parameter {named}') as raised:
+        HardwareSim(context=ros_context, parameter_overrides=parameters(**values))
+    assert allowed in str(raised.value)
+
+
+def test_defaults_are_the_contract(ros_context):
+    node = HardwareSim(context=ros_context)
+    try:
+        assert node.get_fully_qualified_name() == '/umlm/hardware_sim'
+        expected = {'object': 'sphere', 'gripper_group': 'B', 'real_time_factor': 1.0,
+                    'publish_rate': 100.0, 'seed': 0, 'timestep': 0.0005}
+        for name, value in expected.items():
+            assert node.get_parameter(name).value == value, name
+        assert node.get_parameter('params_files').value[0].endswith('config/umlm.yaml')
+        descriptor = node.describe_parameter('timestep')
+        assert descriptor.read_only and '(s)' in descriptor.description
+        assert descriptor.floating_point_range[0].to_value == pytest.approx(0.002)
+        assert not node.describe_parameter('real_time_factor').read_only
+    finally:
+        node.destroy_node()
+
+
+def test_a_physics_failure_is_not_fatal_when_the_scene_diverges(make_sim):
+    """A NaN forced into the state: the node resets, pauses and keeps answering."""
+    sim = make_sim(real_time_factor=0.0)
+    sim.wait_for_message(Clock, '/clock')
+    scene = sim.node._scene
+
+    def poison():
+        scene.command_motor(position=math.radians(90.0))
+        scene.data.qvel[:] = math.nan
+
+    request = sim.node._post(poison)
+    assert request.done.wait(5.0)
+    assert sim.spin_until(lambda: sim.node.paused)
+    assert sim.node.failure is None
+    assert sim.node.motor_target == pytest.approx(HOME_THETA1)  # back to the keyframe
+    answer = sim.call(SetBool, '/umlm/sim/pause', SetBool.Request(data=False))
+    assert answer.success
+    joints, _ = latest_joints(sim)
+    assert np.all(np.isfinite(np.array(list(joints.values()))))
+    assert rclpy.ok(context=sim.context)
+
+
+def test_docs_list_every_parameter_topic_and_service_of_the_node():
+    docs = (Path(__file__).resolve().parents[2] / 'docs' / 'interfaces.md').read_text()
+    section = docs.split('### `hardware_sim`', 1)[1].split('\n## ', 1)[0]
+    for name in PARAMETERS:
+        assert f'| `{name}` |' in section, name
+    names = [value for key, value in vars(hardware_sim).items()
+             if key.endswith(('_TOPIC', '_SERVICE'))]
+    assert len(names) == 9
+    for name in names:
+        shown = name.replace('{name}', '{left,right}_{1,2,3}')
+        assert f'| `{shown}` |' in section, name
+
+
+def test_an_optimiser_group_file_can_be_added_and_selected(ros_context, tmp_path):
+    group = tmp_path / 'pso_test.yaml'
+    group.write_text(
+        '/**:\n  ros__parameters:\n    gripper_groups:\n      pso_test:\n'
+        '        l16: 0.028\n        l21: 0.015\n        l22: 0.0135\n        k1: 0.25\n'
+        '        k2: 0.75\n        tau_s1: 0.18\n        tau_s2: 0.19\n')
+    node = HardwareSim(context=ros_context, parameter_overrides=parameters(
+        params_files=[str(default_config_path()), str(group)], gripper_group='pso_test'))
+    try:
+        assert node.config.gripper_group == 'pso_test'
+        model = node._scene.model
+        assert model.jnt_stiffness[model.joint('left_alpha2_joint').id] == pytest.approx(0.25)
+    finally:
+        node.destroy_node()

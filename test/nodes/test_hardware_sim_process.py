@@ -1,0 +1,56 @@
+"""hardware_sim as its own process: the entry point, SIGINT and the exit codes.
+
+The child inherits the session's random ROS_DOMAIN_ID and LOCALHOST discovery (test/conftest.py).
+"""
+
+import signal
+import subprocess
+import sys
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from sensor_msgs.msg import JointState
+
+COMMAND = [sys.executable, '-X', 'faulthandler', '-m', 'umlm_ros.nodes.hardware_sim', '--ros-args']
+START_TIMEOUT_S = 30.0
+EXIT_TIMEOUT_S = 15.0
+
+
+def test_the_node_process_publishes_and_exits_cleanly_on_sigint(ros_context):
+    process = subprocess.Popen(
+        COMMAND + ['-r', '__ns:=/process_test', '-p', 'real_time_factor:=1.0'],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    probe = rclpy.create_node('process_probe', context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    try:
+        executor.add_node(probe)
+        received = []
+        probe.create_subscription(JointState, '/process_test/joint_states', received.append, 10)
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while not received and process.poll() is None and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert received, f'no joint_states from the process (exit code {process.poll()})'
+        assert 'theta1' in received[0].name
+        process.send_signal(signal.SIGINT)
+        _, stderr = process.communicate(timeout=EXIT_TIMEOUT_S)
+        assert process.returncode == 0, stderr
+        assert 'Traceback' not in stderr, stderr
+        assert 'capacity' in stderr  # main() reports on the way out
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+        executor.shutdown()
+        probe.destroy_node()
+
+
+def test_a_refused_parameter_makes_the_process_exit_non_zero_naming_it():
+    result = subprocess.run(
+        COMMAND + ['-p', 'real_time_factor:=-2.0'],
+        capture_output=True, text=True, timeout=START_TIMEOUT_S,
+    )
+    assert result.returncode == 2, result.stderr
+    assert 'parameter real_time_factor = -2.0' in result.stderr
+    assert '[0, 100]' in result.stderr

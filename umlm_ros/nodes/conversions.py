@@ -1,0 +1,282 @@
+"""numpy <-> ROS messages: the one place the node layer builds or reads a message.
+
+Quaternion order is named wherever one crosses this boundary: MuJoCo stores (w, x, y, z)
+(``quat_wxyz``), ROS messages (x, y, z, w) (``xyzw``). Times are integer nanoseconds of
+simulation time (``stamp_ns``), so that a stamp never suffers float rounding.
+
+The ``*_message`` builders take an optional ``out`` message to fill in place: a node publishing
+thousands of messages a second reuses one message per topic (``publish`` serialises at once,
+so reuse is safe from the publishing thread).
+"""
+
+from __future__ import annotations
+
+import array
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped, Twist, WrenchStamped
+from nav_msgs.msg import Odometry
+from numpy.typing import ArrayLike
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from umlm_ros.nodes.errors import CommandError
+
+NS_PER_S = 1_000_000_000
+
+
+# ---------------------------------------------------------------------- time
+def time_message(stamp_ns: int, out: Time | None = None) -> Time:
+    """Return ``builtin_interfaces/Time`` for ``stamp_ns`` (integer ns, >= 0)."""
+    if stamp_ns < 0:
+        raise ValueError(f"stamp_ns = {stamp_ns!r} must be >= 0")
+    msg = Time() if out is None else out
+    msg.sec, msg.nanosec = divmod(int(stamp_ns), NS_PER_S)
+    return msg
+
+
+def stamp_ns_of(msg: Time) -> int:
+    """Integer nanoseconds of a ``builtin_interfaces/Time``."""
+    return int(msg.sec) * NS_PER_S + int(msg.nanosec)
+
+
+def seconds_to_ns(seconds: float) -> int:
+    """Round a time in seconds to integer nanoseconds."""
+    return round(seconds * NS_PER_S)
+
+
+def clock_message(stamp_ns: int, out: Clock | None = None) -> Clock:
+    """Return ``rosgraph_msgs/Clock`` holding ``stamp_ns``."""
+    msg = Clock() if out is None else out
+    time_message(stamp_ns, msg.clock)
+    return msg
+
+
+# ---------------------------------------------------------------------- arrays and quaternions
+def _doubles(values: ArrayLike, length: int, name: str) -> array.array:
+    """``array('d')`` of exactly ``length`` values: the fast path of rosidl's setters."""
+    values = np.ascontiguousarray(values, dtype=np.float64).ravel()
+    if values.size != length:
+        raise ValueError(f"{name} has {values.size} values, expected {length}")
+    return array.array("d", values.tobytes())
+
+
+def quat_wxyz_to_xyzw(quat_wxyz: ArrayLike) -> np.ndarray:
+    """Reorder a MuJoCo quaternion (w, x, y, z) to the ROS order (x, y, z, w)."""
+    w, x, y, z = np.asarray(quat_wxyz, dtype=float)
+    return np.array([x, y, z, w])
+
+
+def quat_xyzw_to_wxyz(quat_xyzw: ArrayLike) -> np.ndarray:
+    """Reorder a ROS quaternion (x, y, z, w) to the MuJoCo order (w, x, y, z)."""
+    x, y, z, w = np.asarray(quat_xyzw, dtype=float)
+    return np.array([w, x, y, z])
+
+
+def _floats(values: ArrayLike, length: int) -> list[float]:
+    # tolist() gives Python floats in one call: the message setters want float, not np.float64.
+    items = np.asarray(values, dtype=np.float64).ravel().tolist()
+    if len(items) != length:
+        raise ValueError(f"expected {length} values, got {len(items)}")
+    return items
+
+
+def _set_vector(target: object, values: ArrayLike) -> None:
+    target.x, target.y, target.z = _floats(values, 3)
+
+
+def _set_quaternion(target: object, quat_wxyz: ArrayLike) -> None:
+    w, x, y, z = _floats(quat_wxyz, 4)
+    target.x, target.y, target.z, target.w = x, y, z, w
+
+
+def vector_of(msg: object) -> np.ndarray:
+    """(x, y, z) of a ``Vector3`` or ``Point``."""
+    return np.array([msg.x, msg.y, msg.z])
+
+
+def quat_wxyz_of(msg: object) -> np.ndarray:
+    """Return a ``geometry_msgs/Quaternion`` in MuJoCo order (w, x, y, z)."""
+    return quat_xyzw_to_wxyz([msg.x, msg.y, msg.z, msg.w])
+
+
+# ---------------------------------------------------------------------- state messages
+def joint_state_message(
+    stamp_ns: int,
+    names: Sequence[str],
+    position: ArrayLike,
+    velocity: ArrayLike,
+    effort: ArrayLike,
+    out: JointState | None = None,
+) -> JointState:
+    """Return ``sensor_msgs/JointState``; rad, m, rad/s, m/s, N*m, N in ``names`` order.
+
+    With ``out``, its ``name`` is reused as is when it already equals ``names``.
+    """
+    msg = JointState() if out is None else out
+    time_message(stamp_ns, msg.header.stamp)
+    if out is None or list(msg.name) != list(names):
+        msg.name = [str(name) for name in names]
+    count = len(names)
+    msg.position = _doubles(position, count, "position")
+    msg.velocity = _doubles(velocity, count, "velocity")
+    msg.effort = _doubles(effort, count, "effort")
+    return msg
+
+
+def joint_state_arrays(msg: JointState) -> dict[str, tuple[float, float, float]]:
+    """Map each name of a complete ``JointState`` to (position, velocity, effort).
+
+    Raises
+    ------
+    CommandError
+        If a field's length differs from the number of names.
+    """
+    count = len(msg.name)
+    for field in ("position", "velocity", "effort"):
+        if len(getattr(msg, field)) != count:
+            raise CommandError(
+                f"JointState {field} has {len(getattr(msg, field))} values for {count} names"
+            )
+    return {
+        name: (float(p), float(v), float(e))
+        for name, p, v, e in zip(msg.name, msg.position, msg.velocity, msg.effort, strict=True)
+    }
+
+
+def pose_stamped_message(
+    stamp_ns: int, frame_id: str, position: ArrayLike, quat_wxyz: ArrayLike,
+    out: PoseStamped | None = None,
+) -> PoseStamped:
+    """Return ``geometry_msgs/PoseStamped`` from a position (m) and a MuJoCo quaternion."""
+    msg = PoseStamped() if out is None else out
+    time_message(stamp_ns, msg.header.stamp)
+    msg.header.frame_id = frame_id
+    _set_vector(msg.pose.position, position)
+    _set_quaternion(msg.pose.orientation, quat_wxyz)
+    return msg
+
+
+def odometry_message(
+    stamp_ns: int,
+    frame_id: str,
+    child_frame_id: str,
+    position: ArrayLike,
+    quat_wxyz: ArrayLike,
+    linear_velocity: ArrayLike,
+    angular_velocity: ArrayLike,
+    out: Odometry | None = None,
+) -> Odometry:
+    """Return ``nav_msgs/Odometry``: pose in ``frame_id``, twist in ``child_frame_id`` (REP-105).
+
+    Parameters
+    ----------
+    position : array (3,), m
+    quat_wxyz : array (4,), MuJoCo order (w, x, y, z)
+    linear_velocity, angular_velocity : array (3,), m/s and rad/s, in the child frame
+    """
+    msg = Odometry() if out is None else out
+    time_message(stamp_ns, msg.header.stamp)
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    _set_vector(msg.pose.pose.position, position)
+    _set_quaternion(msg.pose.pose.orientation, quat_wxyz)
+    _set_vector(msg.twist.twist.linear, linear_velocity)
+    _set_vector(msg.twist.twist.angular, angular_velocity)
+    return msg
+
+
+def wrench_stamped_message(
+    stamp_ns: int, frame_id: str, force: ArrayLike, torque: ArrayLike,
+    out: WrenchStamped | None = None,
+) -> WrenchStamped:
+    """Return ``geometry_msgs/WrenchStamped``; force in N and torque in N*m, in ``frame_id``."""
+    msg = WrenchStamped() if out is None else out
+    time_message(stamp_ns, msg.header.stamp)
+    msg.header.frame_id = frame_id
+    _set_vector(msg.wrench.force, force)
+    _set_vector(msg.wrench.torque, torque)
+    return msg
+
+
+# ---------------------------------------------------------------------- commands
+@dataclass(frozen=True)
+class MotorCommand:
+    """One motor command; a field left None keeps its last value.
+
+    ``position`` is the target theta1 (rad), ``velocity`` the speed limit (rad/s) and
+    ``effort`` the torque limit (N*m), as carried by ``sensor_msgs/JointState``.
+    """
+
+    position: float | None = None
+    velocity: float | None = None
+    effort: float | None = None
+
+    @property
+    def empty(self) -> bool:
+        """True if the command sets no field."""
+        return self.position is None and self.velocity is None and self.effort is None
+
+
+def motor_command_from_joint_state(msg: JointState, joint_name: str = "theta1") -> MotorCommand:
+    """Read a motor command: ``msg.name == [joint_name]``, each field empty or one value.
+
+    Raises
+    ------
+    CommandError
+        If the names are not exactly ``[joint_name]``, a field holds neither zero nor one value,
+        or a value is NaN or infinite. Nothing of a refused message is applied.
+    """
+    names = list(msg.name)
+    if names != [joint_name]:
+        raise CommandError(f"motor command names {names!r}: expected exactly [{joint_name!r}]")
+    values: dict[str, float | None] = {}
+    for field in ("position", "velocity", "effort"):
+        items = list(getattr(msg, field))
+        if len(items) > 1:
+            raise CommandError(
+                f"motor command {field} has {len(items)} values for 1 name (0 keeps the last "
+                "value, 1 sets it)"
+            )
+        value = float(items[0]) if items else None
+        if value is not None and not math.isfinite(value):
+            raise CommandError(f"motor command {field} = {value!r} is not finite")
+        values[field] = value
+    return MotorCommand(**values)
+
+
+def motor_command_message(
+    command: MotorCommand, joint_name: str = "theta1", stamp_ns: int = 0
+) -> JointState:
+    """Return the ``JointState`` that carries ``command`` (empty fields for None)."""
+    msg = JointState()
+    time_message(stamp_ns, msg.header.stamp)
+    msg.name = [joint_name]
+    for field in ("position", "velocity", "effort"):
+        value = getattr(command, field)
+        setattr(msg, field, [] if value is None else [float(value)])
+    return msg
+
+
+def vehicle_speed_from_twist(msg: Twist) -> tuple[float, tuple[str, ...]]:
+    """Return ``linear.x`` (m/s) and the names of the non-zero components the vehicle ignores.
+
+    Raises
+    ------
+    CommandError
+        If ``linear.x`` is NaN or infinite.
+    """
+    speed = float(msg.linear.x)
+    if not math.isfinite(speed):
+        raise CommandError(f"cmd_vel linear.x = {speed!r} is not finite")
+    ignored = tuple(
+        f"{part}.{axis}"
+        for part, vector in (("linear", msg.linear), ("angular", msg.angular))
+        for axis in ("x", "y", "z")
+        if (part, axis) != ("linear", "x") and getattr(vector, axis) != 0.0
+    )
+    return speed, ignored

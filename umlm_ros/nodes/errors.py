@@ -1,0 +1,18 @@
+"""Domain errors of the node layer."""
+
+from __future__ import annotations
+
+
+class NodeError(RuntimeError):
+    """Base class of every error the node layer raises on purpose."""
+
+
+class ConfigurationError(NodeError, ValueError):
+    """A ROS parameter is missing, of the wrong type or outside its allowed range.
+
+    The message names the parameter and gives the allowed values.
+    """
+
+
+class CommandError(NodeError, ValueError):
+    """A command message cannot be applied (wrong names, lengths, non-finite values)."""
