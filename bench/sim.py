@@ -247,8 +247,8 @@ def main() -> None:
     legs = " -> ".join(f"{p.name} to {math.degrees(p.theta1):.1f} deg" for p in cycle)
     print(f"UMLM loading cycle: {legs}")
     print(f"  {simulated:.2f} s of sim time, timestep {options.timestep * 1e3:g} ms, motor "
-          f"speed {options.speed:g} rad/s. Scripted motor commands only: the cycle need not "
-          "grasp the object (calibration is not done yet).")
+          f"speed {options.speed:g} rad/s. Scripted motor commands only; the grasp itself is "
+          "checked by test/sim/test_cycle.py.")
     bare_s, bare_ends = _best_bare(cycle, options.speed, options.timestep, steps,
                                    options.repeats)
     raw_s, _ = _best_bare(cycle, options.speed, options.timestep, steps, options.repeats,

@@ -238,11 +238,19 @@ class UMLMScene:
         data, model = self.data, self.model
         max_move = self._speed * model.opt.timestep
         before = self._instability_count()
-        for _ in range(count):
-            setpoint = data.ctrl[self._motor]
-            data.ctrl[self._motor] = setpoint + np.clip(self._target - setpoint,
-                                                        -max_move, max_move)
+        remaining = count
+        while remaining > 0:
+            setpoint = float(data.ctrl[self._motor])
+            gap = self._target - setpoint
+            if gap == 0.0:  # set-point reached: the rest is one call (the same physics)
+                mujoco.mj_step(model, data, nstep=remaining)
+                break
+            # Move towards the target at the speed limit; land on it exactly.
+            data.ctrl[self._motor] = self._target if abs(gap) <= max_move else (
+                setpoint + math.copysign(max_move, gap)
+            )
             mujoco.mj_step(model, data)
+            remaining -= 1
         # MuJoCo resets the state itself when qpos, qvel or qacc stop being finite (and
         # counts a warning), so a finite state after the step does not prove health.
         if self._instability_count() != before or not (
