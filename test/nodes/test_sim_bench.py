@@ -18,5 +18,5 @@ def test_sim_bench_runs_bare_and_node_and_prints_the_ratio():
     assert 'listened: /clock + joint_states' in out
     ratio = float(out.split('ratio node / bare: ')[1].split()[0])
     assert ratio > 0.0
-    assert 'need not grasp the object' in out
+    assert 'the grasp itself is checked by test/sim/test_cycle.py' in out
     assert 'node exit codes after SIGINT: 0, 0' in out
