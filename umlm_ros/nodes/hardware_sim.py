@@ -613,18 +613,31 @@ class HardwareSim(Node):
         self._wake.set()
         return request
 
-    def _on_motor_command(self, msg: JointState) -> None:
+    def _parse_or_drop(self, topic: str, key: str, parse: Callable, msg: object) -> object:
+        """Return ``parse(msg)``, or None after a throttled warning if the message is bad.
+
+        Nothing escapes an executor callback: an unexpected error drops the message too.
+        """
         try:
-            command = motor_command_from_joint_state(msg, MOTOR_JOINT)
-            command, notes = check_motor_command(command, self.limits)
+            return parse(msg)
         except CommandError as error:
-            self.rejected[MOTOR_COMMAND_TOPIC] += 1
-            self._warn("motor_command", f"{MOTOR_COMMAND_TOPIC} dropped: {error}")
-            return
+            reason = str(error)
         except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
-            self.rejected[MOTOR_COMMAND_TOPIC] += 1
-            self._warn("motor_command", f"{MOTOR_COMMAND_TOPIC} dropped: unreadable ({error!r})")
+            reason = f"unreadable ({error!r})"
+        self.rejected[topic] += 1
+        self._warn(key, f"{topic} dropped: {reason}")
+        return None
+
+    def _on_motor_command(self, msg: JointState) -> None:
+        parsed = self._parse_or_drop(
+            MOTOR_COMMAND_TOPIC, "motor_command",
+            lambda m: check_motor_command(motor_command_from_joint_state(m, MOTOR_JOINT),
+                                          self.limits),
+            msg,
+        )
+        if parsed is None:
             return
+        command, notes = parsed
         for note in notes:
             self.rejected[MOTOR_COMMAND_TOPIC + ":clamped"] += 1
             self._warn("motor_command_clamped", note)
@@ -633,16 +646,10 @@ class HardwareSim(Node):
                 position=command.position, velocity=command.velocity, effort=command.effort))
 
     def _on_cmd_vel(self, msg: Twist) -> None:
-        try:
-            speed, ignored = vehicle_speed_from_twist(msg)
-        except CommandError as error:
-            self.rejected[CMD_VEL_TOPIC] += 1
-            self._warn("cmd_vel", f"{CMD_VEL_TOPIC} dropped: {error}")
+        parsed = self._parse_or_drop(CMD_VEL_TOPIC, "cmd_vel", vehicle_speed_from_twist, msg)
+        if parsed is None:
             return
-        except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
-            self.rejected[CMD_VEL_TOPIC] += 1
-            self._warn("cmd_vel", f"{CMD_VEL_TOPIC} dropped: unreadable ({error!r})")
-            return
+        speed, ignored = parsed
         if ignored:
             self._warn("cmd_vel_ignored",
                        f"{CMD_VEL_TOPIC}: the vehicle moves along x only; ignored "
