@@ -17,7 +17,7 @@
       l7: 0.200                  # assumption: 200 mm (paper gives none)
       l8: 0.200                  # assumption: 200 mm (paper gives none)
       theta4_left_stop: 0.6108652381980153    # assumption: 35 deg (topology-1 lock)
-      theta4_right_stop: 0.20943951023931956  # assumption: 12 deg (toggle is at 9.27 deg)
+      theta4_right_stop: 0.47123889803846897  # assumption: 27 deg (docs/model.md; toggle at 9.27 deg)
 
     gripper_input:
       l9_open: 0.09907            # assumption: 99.07 mm

@@ -5,7 +5,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from umlm_ros.model import ArmKinematics, KinematicsError, OutOfReachError, Topology
@@ -307,12 +307,33 @@ def test_property_lifting_closure_and_velocity(arm, fraction, omega1):
     assert float(rates.omega0) == pytest.approx(omega1 * float(fd0), rel=1e-5, abs=1e-8)
 
 
+def _grasping_interval_where_it_exists(arm, theta0):
+    """The grasping interval at theta0, or hypothesis.assume(False) where there is none.
+
+    Near the ends of the lifting range the rocker l7 cannot reach the right stop at all
+    (theta4's largest value on the working branch is below theta4_right_stop): no grasp
+    motion exists there, and grasping_interval must say so rather than return an arc.
+    """
+    try:
+        return arm.grasping_interval(theta0)
+    except KinematicsError as error:
+        assert "topology 2" in str(error)
+        theta1 = np.linspace(0.0, 2.0 * math.pi, 20001)
+        raw, _ = arm._grasping_raw(theta1, theta0)
+        theta4 = raw.theta4[np.isfinite(raw.theta4)]
+        stops = (arm.geometry.theta4_right_stop, arm.geometry.theta4_left_stop)
+        assert not np.any((theta4 >= stops[0]) & (theta4 <= stops[1])), (
+            "grasping_interval refused a theta0 at which the slider can travel"
+        )
+        assume(False)
+
+
 @settings(deadline=None)
 @given(pose_fraction=st.floats(0.01, 0.99), fraction=st.floats(0.001, 0.999))
 def test_property_grasping_closure_and_velocity(arm, pose_fraction, fraction):
     low, high = arm.lifting_interval()
     theta0 = float(arm.solve_lifting(low + pose_fraction * (high - low)).theta0)
-    g_low, g_high = arm.grasping_interval(theta0)
+    g_low, g_high = _grasping_interval_where_it_exists(arm, theta0)
     if g_high - g_low < 10 * STEP:
         return  # the rocker is at an extreme: no grasp motion to differentiate
     theta1 = g_low + fraction * (g_high - g_low)
@@ -340,6 +361,6 @@ def test_property_closure_holds_for_other_valid_geometries(params, l7, l8, fract
     assert np.max(np.abs(arm.loop_residual(pose))) <= 1e-9
     assert np.all(np.diff(pose.theta0) <= 0.0)
     theta0 = float(arm.solve_lifting(low + fraction * (high - low)).theta0)
-    g_low, g_high = arm.grasping_interval(theta0)
+    g_low, g_high = _grasping_interval_where_it_exists(arm, theta0)
     grasp = arm.solve_grasping(np.linspace(g_low, g_high, 50), theta0)
     assert np.max(np.abs(arm.loop_residual(grasp))) <= 1e-9

@@ -98,7 +98,8 @@ def test_mirrored_fingers_share_the_pusher(gripper_input):
 
 
 def test_travel_beyond_the_stops_raises_with_the_stroke(gripper_input):
-    with pytest.raises(OutOfReachError, match=r"slider_travel = 0\.05 m .* \[0, 0\.0413"):
+    stroke = f"{gripper_input.slider_stroke:.6g}".replace(".", r"\.")
+    with pytest.raises(OutOfReachError, match=rf"slider_travel = 0\.05 m .* \[0, {stroke}\]"):
         gripper_input.solve(0.05)
     with pytest.raises(OutOfReachError, match="slider_travel = -0.001"):
         gripper_input.solve(np.array([0.0, -0.001]))

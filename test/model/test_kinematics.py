@@ -60,7 +60,7 @@ def test_cycle_sweep_time_follows_constant_motor_speed(sweep):
 
 
 def test_cycle_sweep_refuses_a_lift_that_does_not_start_below_the_lock(kin, pregrasp_theta1):
-    with pytest.raises(KinematicsError, match="lift_theta1 = 130.000 deg must be below"):
-        loading_cycle_sweep(kin, math.radians(60.0), pregrasp_theta1, math.radians(130.0))
+    with pytest.raises(KinematicsError, match="lift_theta1 = 140.000 deg must be below"):
+        loading_cycle_sweep(kin, math.radians(60.0), pregrasp_theta1, math.radians(140.0))
     with pytest.raises(KinematicsError, match="descending needs theta1 to rise"):
         loading_cycle_sweep(kin, pregrasp_theta1, math.radians(60.0), math.radians(90.0))

@@ -163,7 +163,7 @@ def test_node_specific_sections_override_the_wildcard(tmp_path):
 
 def test_angles_in_the_file_are_radians(params):
     assert math.degrees(params.arm.theta4_left_stop) == pytest.approx(35.0)
-    assert math.degrees(params.arm.theta4_right_stop) == pytest.approx(12.0)
+    assert math.degrees(params.arm.theta4_right_stop) == pytest.approx(27.0)
 
 
 def test_vehicle_offsets_are_loaded_and_range_checked(params):

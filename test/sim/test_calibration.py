@@ -1,9 +1,10 @@
 """Calibration against Table 1: the torque ramp at the pre-grasp pose (issue 4).
 
 With the default SceneOptions (slider preload 170 N, 4 kg on the arm, 55 N m of dry friction
-at G; docs/simulation.md), a slow clockwise torque ramp at the pre-grasp pose must move the
-slider first (Table 1: 12.6 N m), lock it at the right stop, and only then lift the loaded arm
-(Table 1: 30.5 N m); each threshold within 15 %.
+at G) and the slider's right stop at theta4 = 27 deg (config/umlm.yaml; docs/simulation.md),
+a slow clockwise torque ramp at the pre-grasp pose must move the slider first (Table 1:
+12.6 N m), lock it at the right stop, and only then lift the loaded arm (Table 1: 30.5 N m);
+each threshold within 15 %.
 """
 
 import math
@@ -14,10 +15,12 @@ import pytest
 SLIDER_START_TORQUE = 12.6  # N m, Table 1 "compression torque of the spring"
 LIFT_TORQUE = 30.5  # N m, Table 1 "torque required to lift the robotic arm"
 TOLERANCE = 0.15
-# theta0 rise that counts as lifting. Under a torque ramp the slider reaches its stop fast
-# (the torque it needs falls near the toggle) and the impact shifts the arm by about 1.8 deg,
-# after which it holds again; a lift is a rise beyond that.
-LIFT_ANGLE = math.radians(3.0)
+# theta0 rise that counts as lifting: the same 1 deg as the loading cycle's phase detection
+# (umlm_ros/sim/cycle.py). In topology 1 the lift is quasi-static under the ramp: the torque
+# it needs grows by about 1.7 % per degree of theta1 (r1 = |d theta0 / d theta1| grows), so the
+# arm rises with the ramp rather than jumping; 1 deg is well clear of the 0.006 deg that the
+# arm moves while it is held.
+LIFT_ANGLE = math.radians(1.0)
 
 
 def _first(condition):
@@ -56,9 +59,6 @@ def test_theta0_is_held_while_the_slider_travels(thresholds):
     assert np.max(np.abs(before_lock - pregrasp)) < math.radians(0.05)
 
 
-@pytest.mark.xfail(strict=True, reason="open in issue 4: the static lift after the lock is "
-                   "38 N m (+25 %); a lower friction lets the lock's impact kick the arm up "
-                   "(docs/simulation.md)")
 def test_loaded_arm_lifts_near_the_table_1_lift_torque(thresholds):
     assert thresholds["lift"] == pytest.approx(LIFT_TORQUE, rel=TOLERANCE)
 

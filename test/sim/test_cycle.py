@@ -5,11 +5,14 @@ import math
 import numpy as np
 import pytest
 
+from umlm_ros.model.arm import ArmKinematics
+from umlm_ros.model.parameters import default_config_path, load_parameters
 from umlm_ros.sim.cycle import CycleCommands, run_loading_cycle
 from umlm_ros.sim.scene import UMLMScene
 
 LIFT_HEIGHT = 0.050  # m, issue 4
 HOLD_SLIP = 3e-3  # m of object motion in the palm over the 2 s hold
+STROKE = ArmKinematics(load_parameters(default_config_path()).arm).slider_stroke
 
 
 def _cycle(object_name):
@@ -39,11 +42,10 @@ def test_sphere_is_grasped_lifted_50_mm_and_held_2_s(sphere_cycle):
 def test_slider_locks_before_the_arm_lifts_in_the_cycle(sphere_cycle):
     lift = sphere_cycle.of("lift")
     assert lift, "the arm never lifted"
-    stroke = 0.04134
-    assert sphere_cycle.joints[lift[0]]["slider"] > stroke - 0.5e-3
+    assert sphere_cycle.joints[lift[0]]["slider"] > STROKE - 0.5e-3
     grasp = sphere_cycle.of("grasp")
     theta0 = [sphere_cycle.joints[i]["theta0"] for i in grasp]
-    assert max(sphere_cycle.joints[i]["slider"] for i in grasp) > 0.030
+    assert max(sphere_cycle.joints[i]["slider"] for i in grasp) > 0.75 * STROKE
     assert np.ptp(theta0) < math.radians(1.0)
 
 

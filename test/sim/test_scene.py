@@ -118,8 +118,8 @@ def pushed_slider(kin):
     scene.step_for(3.5)
     states, force = [], 0.0
     # The push is the spring force at a nominal travel; the arm's weight pushes the slider the
-    # same way (about 30 N here), so the travels come out at about 2, 6, 10, 13 and 23 mm.
-    pushes = ((150.0, -0.005), (140.0, -0.002), (125.0, 0.002), (110.0, 0.004), (100.0, 0.012))
+    # same way (about 30 N here), so the travels come out at about 2, 6, 10, 13 and 18 mm.
+    pushes = ((150.0, -0.005), (140.0, -0.002), (125.0, 0.002), (110.0, 0.004), (100.0, 0.008))
     for theta1, travel in pushes:
         scene.command_motor(position=math.radians(theta1), velocity=0.5)
         target = preload + stiffness * travel

@@ -712,9 +712,9 @@ def _arm(
         rocker,
         f"theta4 backstop at {math.degrees(backstop):.3f} deg, halfway between the slider's "
         f"right stop ({math.degrees(arm.theta4_right_stop):.3f} deg) and the slider-crank "
-        f"toggle ({math.degrees(toggle):.3f} deg). The toggle is only "
-        f"{margin * 1e3:.3f} mm of slider travel beyond the right stop; a hard impact can push "
-        "a soft stop that far and flip the slider crank onto its other branch.",
+        f"toggle ({math.degrees(toggle):.3f} deg), {margin * 1e3:.3f} mm of slider travel "
+        "beyond the right stop: an impact that pushed the soft slider stop that far would flip "
+        "the slider crank onto its other branch.",
     )
     builder.joint(rocker, "theta4_joint", -ccw, a.angles["theta4"],
                   range=_fmt([backstop, 0.5 * math.pi]), **{"class": "stop"})
@@ -724,7 +724,9 @@ def _arm(
     builder.comment(
         arm_body,
         "Slider 7: slides along the arm; its travel (m) is 0 at the left stop and "
-        f"{kin.arm.slider_stroke:.6g} m at the right stop (theta4 = 35 -> 12 deg). The joint "
+        f"{kin.arm.slider_stroke:.6g} m at the right stop (theta4 = "
+        f"{math.degrees(arm.theta4_left_stop):.6g} -> {math.degrees(arm.theta4_right_stop):.6g} "
+        "deg). The joint "
         "range is the pair of hard stops. Linear spring k = dynamics.slider_spring_stiffness "
         f"with a preload of {options.slider_preload:.6g} N towards the left stop: "
         "springref = -preload / k (SceneOptions.slider_preload).",
