@@ -71,7 +71,7 @@ def render_cycle(
         images.append(renderer.render().copy())
         q = scene.joint_positions()
         captions.append(f"{caption}: theta1 {np.degrees(q['theta1']):.0f} deg, "
-                        f"slider {q['slider'] * 1e3:.0f} mm")
+                        f"slider {round(q['slider'] * 1e3):d} mm")
 
     def on_sample(_: UMLMScene, phase: str) -> None:
         slider = scene.joint_positions()["slider"]
