@@ -22,11 +22,11 @@
     gripper_input:
       l9_open: 0.09907            # assumption: 99.07 mm
       l10: 0.02914                # assumption: 29.14 mm
-      l11: 0.06814                # assumption: 68.14 mm
-      l12: 0.05012                # assumption: 50.12 mm
-      alpha: -0.20472712125893486 # assumption: -11.73 deg
-      l13: 0.05119                # assumption: 51.19 mm
-      l14: 0.02784                # assumption: 27.84 mm
+      l11: 0.086                  # assumption: 86 mm
+      l12: 0.030                  # assumption: 30 mm
+      alpha: -0.3097959422289935 # assumption: -17.75 deg
+      l13: 0.054                  # assumption: 54 mm
+      l14: 0.03461                # assumption: 34.61 mm
       l15: 0.07926                # assumption: 79.26 mm
       l17: 0.07126                # assumption: 71.26 mm
       theta10: 0.9456193887305278  # assumption: 54.18 deg

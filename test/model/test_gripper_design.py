@@ -131,7 +131,7 @@ def test_robust_spread_of_a_pressing_design_is_below_its_bound(params, problem):
 
 
 def test_designs_the_drive_cannot_reach_are_infeasible(problem, groups):
-    """l16 below 24 mm: the drive coupler l15 cannot reach the input link's middle."""
+    """l16 = 21 mm with group B's l21, l22: the finger loops do not close (they need 23 mm)."""
     short = groups[1].copy()
     short[0] = 0.021
     assert not problem.assembles(short[None])[0]

@@ -54,9 +54,6 @@ def test_loops_stay_closed_over_the_whole_cycle(sphere_cycle):
 
 
 @pytest.mark.parametrize("object_name", ["cylinder", "prism", "irregular"])
-@pytest.mark.xfail(strict=True, reason="open in issue 4: the default placement of the cylinder, "
-                   "prism and irregular object does not lead to a firm grasp yet "
-                   "(docs/simulation.md)")
 def test_other_objects_are_grasped_lifted_and_held(object_name):
     lift, slip = _lift_and_slip(_cycle(object_name))
     assert lift > LIFT_HEIGHT and slip < HOLD_SLIP

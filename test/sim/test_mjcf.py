@@ -142,18 +142,20 @@ def test_spring_reference_gives_the_preload():
 def test_motor_is_a_torque_limited_servo_whose_torque_is_readable(scene):
     model = scene.model
     actuator = model.actuator('theta1_motor')
-    assert actuator.forcerange == pytest.approx([-40.0, 40.0])
+    peak = SceneOptions().motor_torque_limit
+    assert peak == scene.peak_torque == 60.0
+    assert actuator.forcerange == pytest.approx([-peak, peak])
     assert model.jnt_dofadr[actuator.trnid[0]] == model.joint('theta1_joint').dofadr[0]
     scene.reset()
     scene.command_motor(position=scene.motor_target + 0.5)  # far: saturates
     scene.step(20)
     assert scene.motor_torque() == pytest.approx(float(scene.data.actuator_force[actuator.id]))
-    assert abs(scene.motor_torque()) <= 40.0 + 1e-9
+    assert abs(scene.motor_torque()) <= peak + 1e-9
     scene.command_motor(effort=5.0)
     scene.step(5)
     assert abs(scene.motor_torque()) == pytest.approx(5.0)
     scene.command_motor(effort=1e3)  # clamped to the peak
-    assert model.actuator_forcerange[actuator.id] == pytest.approx([-40.0, 40.0])
+    assert model.actuator_forcerange[actuator.id] == pytest.approx([-peak, peak])
     with pytest.raises(ValueError, match='position'):
         scene.command_motor(position=float('nan'))
     scene.reset()
@@ -171,7 +173,11 @@ def test_total_mass_is_the_system_mass_plus_the_object(params):
 def test_objects_have_table_1_sizes(params):
     o = params.objects
     vertices = pentagonal_prism_vertices(o.prism_side, SceneOptions().prism_length)
-    assert vertices[:, 2].min() == pytest.approx(0.0)  # one face down on z = 0
+    # Centred on the pentagon's centre: one face down at the inradius, a vertex up.
+    inradius = o.prism_side / (2.0 * math.tan(math.pi / 5.0))
+    circumradius = o.prism_side / (2.0 * math.sin(math.pi / 5.0))
+    assert np.sum(np.isclose(vertices[:, 2], -inradius)) == 4
+    assert vertices[:, 2].max() == pytest.approx(circumradius)
     # One end's five vertices, in order around the pentagon, are 64 mm apart.
     end = vertices[vertices[:, 0] < 0.0]
     hull = end[:, 1:] - end[:, 1:].mean(axis=0)

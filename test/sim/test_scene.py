@@ -190,7 +190,8 @@ def test_reset_returns_to_the_initial_configuration():
     assert scene.time == 0.0
     assert scene.joint_positions() == start
     assert scene.motor_target == pytest.approx(start['theta1'])
-    assert scene.model.actuator_forcerange[0] == pytest.approx([-40.0, 40.0])
+    peak = scene.peak_torque
+    assert scene.model.actuator_forcerange[0] == pytest.approx([-peak, peak])
 
 
 def test_speed_limit_moves_the_set_point_at_the_commanded_speed():
@@ -199,9 +200,10 @@ def test_speed_limit_moves_the_set_point_at_the_commanded_speed():
     scene.command_motor(position=start + 1.0, velocity=0.5)
     scene.step_for(0.2)
     assert scene.motor_setpoint - start == pytest.approx(0.1, rel=1e-6)
-    scene.command_motor(velocity=100.0)  # clamped to the no-load speed
+    scene.command_motor(velocity=100.0)  # clamped to the no-load speed, 2 rad/s
+    assert scene.peak_speed == 2.0
     scene.step_for(0.1)
-    assert scene.motor_setpoint - start == pytest.approx(0.1 + 0.3, rel=1e-6)
+    assert scene.motor_setpoint - start == pytest.approx(0.1 + 0.2, rel=1e-6)
 
 
 def test_a_diverged_state_is_reported():

@@ -21,13 +21,18 @@ PHASES = ("descend", "grasp", "lift", "hold")
 
 @dataclass(frozen=True)
 class CycleCommands:
-    """Motor commands of the cycle (angles in rad, speeds in rad/s, torque in N*m, time s)."""
+    """Motor commands of the cycle (angles in rad, speeds in rad/s, torque in N*m, time s).
 
-    theta1_pregrasp: float = math.radians(153.8)
-    theta1_lift: float = math.radians(96.0)
+    ``theta1_pregrasp`` and ``theta1_lift`` default (None) to the scene's grasp pose
+    (``UMLMScene.grasp_pose``: the object's entry of ``objects.GRASP_POSES``), and
+    ``torque_limit`` to the motor's peak torque.
+    """
+
+    theta1_pregrasp: float | None = None
+    theta1_lift: float | None = None
     descend_speed: float = 0.5
     close_speed: float = 0.3
-    torque_limit: float = 40.0
+    torque_limit: float | None = None
     settle_time: float = 0.5
     hold_time: float = 2.0
     sample_period: float = 0.02
@@ -75,6 +80,10 @@ def run_loading_cycle(
     until theta0 has risen by 1 deg, then ``lift``. Hold: the same target for ``hold_time``.
     """
     commands = commands or CycleCommands()
+    theta1_pregrasp = (scene.grasp_pose.theta1_pregrasp if commands.theta1_pregrasp is None
+                       else commands.theta1_pregrasp)
+    theta1_lift = (scene.grasp_pose.theta1_lift if commands.theta1_lift is None
+                   else commands.theta1_lift)
     record = CycleRecord()
     steps = max(1, round(commands.sample_period / scene.timestep))
 
@@ -87,19 +96,20 @@ def run_loading_cycle(
             if on_sample is not None:
                 on_sample(scene, phase)
 
-    scene.command_motor(position=commands.theta1_pregrasp, velocity=commands.descend_speed,
-                        effort=commands.torque_limit)
+    scene.command_motor(position=theta1_pregrasp, velocity=commands.descend_speed,
+                        effort=(scene.peak_torque if commands.torque_limit is None
+                                else commands.torque_limit))
     start = scene.joint_positions()["theta1"]
-    run(abs(commands.theta1_pregrasp - start) / commands.descend_speed + commands.settle_time,
+    run(abs(theta1_pregrasp - start) / commands.descend_speed + commands.settle_time,
         lambda: "descend")
     theta0_pregrasp = scene.joint_positions()["theta0"]
-    scene.command_motor(position=commands.theta1_lift, velocity=commands.close_speed)
+    scene.command_motor(position=theta1_lift, velocity=commands.close_speed)
 
     def grasp_or_lift() -> str:
         rise = scene.joint_positions()["theta0"] - theta0_pregrasp
         return "lift" if rise > math.radians(1.0) else "grasp"
 
-    run(abs(commands.theta1_lift - commands.theta1_pregrasp) / commands.close_speed
+    run(abs(theta1_lift - theta1_pregrasp) / commands.close_speed
         + commands.settle_time, grasp_or_lift)
     run(commands.hold_time, lambda: "hold")
     return record

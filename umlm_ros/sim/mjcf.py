@@ -39,7 +39,13 @@ import numpy as np
 from umlm_ros.model import ModelError, UMLMParameters, load_parameters
 from umlm_ros.model.planar import FloatArray
 from umlm_ros.sim.assembly import Assembly, Frame, assemble
-from umlm_ros.sim.objects import OBJECT_NAMES, ObjectShape, object_shape
+from umlm_ros.sim.objects import (
+    GRASP_POSES,
+    OBJECT_NAMES,
+    GraspPose,
+    ObjectShape,
+    object_shape,
+)
 
 # Collision bits (contype / conaffinity). Two geoms collide if either's contype shares a bit
 # with the other's conaffinity.
@@ -89,8 +95,9 @@ class SceneOptions:
 
     theta1_home: float = math.radians(60.0)
     """Motor angle of the initial configuration (topology 1, slider at its left stop)."""
-    theta1_pregrasp: float = math.radians(153.8)
-    """Pre-grasp motor angle, used only for the default object position."""
+    theta1_pregrasp: float | None = None
+    """Pre-grasp motor angle, rad, for the default object position; None takes the object's
+    grasp pose (``objects.GRASP_POSES``: 153.8 deg, the cylinder 110 deg)."""
     vehicle_x: float = 0.0
     """Initial vehicle position along world x, m."""
 
@@ -99,17 +106,19 @@ class SceneOptions:
     12.6 N*m at joint A transmits to the slider at the pre-grasp pose by virtual work
     (|d travel / d theta1| = 74.3 mm/rad, Eqs. 4 and 7), gravity and friction ignored."""
 
-    motor_torque_limit: float = 40.0
-    """Peak torque at joint A, N*m: a 120 W DC motor through a gearbox of about 100:1."""
-    motor_speed_limit: float = 3.0
-    """No-load speed at joint A, rad/s (3 rad/s * 40 N*m = 120 W): the scene helper moves
+    motor_torque_limit: float = 60.0
+    """Peak torque at joint A, N*m: the 120 W DC motor (Table 1) through a gearbox of about
+    150:1. Lifting the 4.94 kg cylinder needs about 50 N*m (docs/simulation.md); the sphere's
+    loaded lift needs 29 N*m (Table 1: 30.5 N*m)."""
+    motor_speed_limit: float = 2.0
+    """No-load speed at joint A, rad/s (2 rad/s * 60 N*m = 120 W): the scene helper moves
     the servo set-point at most this fast (MJCF has no velocity limit for a servo)."""
     motor_kp: float = 2000.0
-    """Position-servo stiffness, N*m/rad: 40 N*m at 20 mrad (1.15 deg) of error."""
+    """Position-servo stiffness, N*m/rad: the peak 60 N*m at 30 mrad (1.7 deg) of error."""
     motor_kv: float = 60.0
     """Position-servo damping, N*m*s/rad (about critical with the arm's inertia)."""
     motor_armature: float = 0.1
-    """Rotor inertia reflected through the gearbox, kg*m^2 (1e-5 kg*m^2 * 100^2)."""
+    """Rotor inertia reflected through the gearbox, kg*m^2 (4.4e-6 kg*m^2 * 150^2)."""
 
     vehicle_kv: float = 2000.0
     """Vehicle velocity-servo gain, N/(m/s)."""
@@ -158,6 +167,11 @@ class SceneOptions:
     ground_friction: float = 1.0
     """Friction of the ground and the pedestal against the object."""
 
+    impratio: float = 100.0
+    """MuJoCo's ratio of frictional to normal constraint impedance (elliptic cones). Soft
+    friction lets a held object creep: at 10 the 4.94 kg cylinder slides 1 mm/s along its
+    axis in the hold, at 100 0.15 mm/s (docs/simulation.md)."""
+
     timestep: float = 0.0005
     """Simulation time step, s."""
     constraint_timeconst: float | None = None
@@ -177,7 +191,7 @@ class SceneOptions:
             "prism_length", "irregular_size", "motor_torque_limit", "motor_speed_limit",
             "motor_kp", "timestep", "bar_linear_density", "slider_mass", "gripper_link_mass",
             "palm_mass", "phalanx_width", "phalanx_thickness", "phalanx_density",
-            "finger_link_mass", "vehicle_force_limit", "vehicle_speed_limit",
+            "finger_link_mass", "vehicle_force_limit", "vehicle_speed_limit", "impratio",
         )
         for name in positive:
             value = getattr(self, name)
@@ -439,9 +453,17 @@ def _finger(
     ])
 
 
+def grasp_pose(options: SceneOptions) -> GraspPose:
+    """Return the grasp pose of the scene's object, with ``theta1_pregrasp`` if it is set."""
+    pose = GRASP_POSES[options.object_name]
+    if options.theta1_pregrasp is None:
+        return pose
+    return GraspPose(options.theta1_pregrasp, pose.theta1_lift)
+
+
 def grasp_centre(params: UMLMParameters, options: SceneOptions) -> FloatArray:
     """World point ``grasp_depth`` below O3 along -y3 at the pre-grasp pose, m."""
-    pregrasp = assemble(params, options.theta1_pregrasp, options.vehicle_x)
+    pregrasp = assemble(params, grasp_pose(options).theta1_pregrasp, options.vehicle_x)
     return pregrasp.o3.point(np.array([0.0, -options.grasp_depth]))
 
 
@@ -569,11 +591,11 @@ def _header(builder: _Builder, friction: float) -> ET.Element:
     builder.comment(
         root,
         "implicitfast integrates the servo and joint damping implicitly; the elliptic "
-        "friction cone with impratio 10 keeps grasps from creeping.",
+        f"friction cone with impratio {options.impratio:g} keeps grasps from creeping.",
     )
     ET.SubElement(root, "option", {
         "timestep": _fmt(options.timestep), "integrator": "implicitfast",
-        "cone": "elliptic", "impratio": "10",
+        "cone": "elliptic", "impratio": _fmt(options.impratio),
     })
     _defaults(root, options, friction)
     return root

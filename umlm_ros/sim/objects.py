@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import ConvexHull
 
 from umlm_ros.model import TestObjects
 from umlm_ros.model.planar import FloatArray
@@ -19,12 +20,44 @@ OBJECT_NAMES = ("sphere", "cylinder", "prism", "irregular")
 
 
 @dataclass(frozen=True)
+class GraspPose:
+    """Motor angles of an object's loading cycle, rad.
+
+    ``theta1_pregrasp`` is the top of the descent (topology 1, slider at its left stop); the
+    default object position puts the object's centre at the grasp centre of that pose.
+    ``theta1_lift`` is where the close-and-lift command goes (below the slider's lock).
+    """
+
+    theta1_pregrasp: float
+    theta1_lift: float
+
+
+PAPER_PREGRASP = GraspPose(math.radians(153.8), math.radians(96.0))
+"""The pre-grasp pose of the errata (theta0 = 56.4 deg, the arm 34 deg below horizontal)."""
+
+GRASP_POSES = {
+    "sphere": PAPER_PREGRASP,
+    "prism": PAPER_PREGRASP,
+    "irregular": PAPER_PREGRASP,
+    "cylinder": GraspPose(math.radians(110.0), math.radians(65.0)),
+}
+"""Each object's grasp pose. The cylinder (600 mm long, 4.94 kg, lying along x) is grasped
+with the arm 18 deg below horizontal (theta0 = 71.6 deg): the fingers close in the plane
+perpendicular to the arm, so at the paper's pose they would meet its cross-section 34 deg
+obliquely, and the lift from there would need more than the motor's peak torque
+(docs/simulation.md)."""
+
+
+@dataclass(frozen=True)
 class ObjectShape:
     """One object's MJCF geometry, SI units, in the object's own frame.
 
     ``geom_type`` is a MuJoCo geom type; ``size`` its ``size`` attribute (m); ``vertices`` the
     mesh vertices (m, shape (n, 3)) for ``mesh`` objects; ``rest_height`` the height of the
-    object frame above the ground when it rests in its default orientation (m).
+    object frame above the ground when it rests in its default orientation (m). Every object's
+    frame is at its centre (the sphere's and the cylinder's centre, the pentagon's centre at
+    mid-length, the irregular body's bounding-box centre): the point a grasp aims at, and the
+    position ``/umlm/sim/object_pose`` reports.
     """
 
     name: str
@@ -37,17 +70,17 @@ class ObjectShape:
 
 
 def pentagonal_prism_vertices(side: float, length: float) -> FloatArray:
-    """Vertices (m) of a regular pentagonal prism with its axis along x.
+    """Vertices (m) of a regular pentagonal prism with its axis along x, centred at the origin.
 
-    The pentagon lies in the y-z plane with one face down (z = 0 at the bottom face) and a
-    vertex up; the prism runs from x = -length / 2 to length / 2.
+    The pentagon lies in the y-z plane with its centre on the x axis, one face down (at
+    z = -inradius) and a vertex up (at z = circumradius); the prism runs from x = -length / 2
+    to length / 2.
     """
     circumradius = side / (2.0 * math.sin(math.pi / 5.0))
     # Angles of the vertices about x, measured from +z: one vertex straight up.
     angles = np.pi / 2.0 + 2.0 * np.pi * np.arange(5) / 5.0
     y = circumradius * np.cos(angles)
     z = circumradius * np.sin(angles)
-    z = z - z.min()
     ring = np.stack([y, z], axis=-1)
     return np.concatenate(
         [
@@ -58,10 +91,13 @@ def pentagonal_prism_vertices(side: float, length: float) -> FloatArray:
 
 
 def irregular_vertices(seed: int, size: float, count: int = 24) -> FloatArray:
-    """Vertices (m) of a seeded random convex body about ``size`` across, bottom at z = 0.
+    """Vertices (m) of a seeded random convex body about ``size`` across, on a stable face.
 
     Directions are uniform on the sphere and radii uniform in [0.3, 0.5] * size, with a
-    per-axis stretch in [0.8, 1.2]; one seed always gives the same body.
+    per-axis stretch in [0.8, 1.2]; one seed always gives the same body. The body is then
+    turned so that it rests on its most stable face (:func:`most_stable_face`) with that face
+    down (normal along -z), as it would come to rest on a table, and shifted so that the
+    centre of its bounding box is at the origin.
     """
     rng = np.random.default_rng(seed)
     directions = rng.normal(size=(count, 3))
@@ -69,8 +105,67 @@ def irregular_vertices(seed: int, size: float, count: int = 24) -> FloatArray:
     radii = rng.uniform(0.3, 0.5, size=(count, 1)) * size
     stretch = rng.uniform(0.8, 1.2, size=3)
     points = directions * radii * stretch
-    points[:, 2] -= points[:, 2].min()
-    return points
+    normal = most_stable_face(points)
+    points = points @ rotation_onto(normal, np.array([0.0, 0.0, -1.0])).T
+    return points - 0.5 * (points.min(axis=0) + points.max(axis=0))
+
+
+def solid_centroid(points: FloatArray) -> FloatArray:
+    """Centre of mass (m) of the uniform solid convex hull of ``points``."""
+    hull = ConvexHull(points)
+    inner = points[hull.vertices].mean(axis=0)
+    corners = points[hull.simplices]  # (faces, 3, 3)
+    volumes = np.abs(np.einsum(
+        "ij,ij->i", corners[:, 0] - inner,
+        np.cross(corners[:, 1] - inner, corners[:, 2] - inner),
+    )) / 6.0
+    centroids = (corners.sum(axis=1) + inner) / 4.0
+    return (volumes[:, None] * centroids).sum(axis=0) / volumes.sum()
+
+
+def most_stable_face(points: FloatArray) -> FloatArray:
+    """Outward unit normal of the hull face the body rests on most stably.
+
+    A convex body rests on a face when its centre of mass projects into that face; of those,
+    the face whose projected centre lies deepest inside (largest distance to the face's
+    edges) tolerates the largest tilt before the body tips over.
+    """
+    hull = ConvexHull(points)
+    centre = solid_centroid(points)
+    best_margin, best_normal = -math.inf, None
+    for simplex, equation in zip(hull.simplices, hull.equations, strict=True):
+        normal = equation[:3]
+        corners = points[simplex]
+        foot = centre - (np.dot(normal, centre) + equation[3]) * normal
+        margin = math.inf
+        for i in range(3):
+            a, b = corners[i], corners[(i + 1) % 3]
+            inward = np.cross(normal, b - a)
+            inward /= np.linalg.norm(inward)
+            if np.dot(inward, corners[(i + 2) % 3] - a) < 0.0:
+                inward = -inward
+            margin = min(margin, float(np.dot(foot - a, inward)))
+        if margin > best_margin:
+            best_margin, best_normal = margin, normal
+    assert best_normal is not None and best_margin > 0.0  # a convex body always has one
+    return best_normal
+
+
+def rotation_onto(source: FloatArray, target: FloatArray) -> FloatArray:
+    """Rotation matrix that turns unit vector ``source`` onto unit vector ``target``."""
+    axis = np.cross(source, target)
+    sine, cosine = float(np.linalg.norm(axis)), float(np.dot(source, target))
+    if sine < 1e-12:
+        if cosine > 0.0:
+            return np.eye(3)
+        # Opposite: half a turn about any axis perpendicular to source.
+        other = np.array([1.0, 0.0, 0.0]) if abs(source[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        axis = np.cross(source, other)
+        axis /= np.linalg.norm(axis)
+        return 2.0 * np.outer(axis, axis) - np.eye(3)
+    axis /= sine
+    skew = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + sine * skew + (1.0 - cosine) * skew @ skew
 
 
 def object_shape(
@@ -118,6 +213,7 @@ def object_shape(
         vertices = pentagonal_prism_vertices(objects.prism_side, prism_length)
         return ObjectShape(
             name, "mesh", objects.prism_mass, vertices=vertices,
+            rest_height=float(-vertices[:, 2].min()),
             description=(
                 f"Table 1: regular pentagonal prism, side {objects.prism_side * 1e3:.0f} mm; "
                 f"length {prism_length * 1e3:.0f} mm assumed; axis along x, a face down"
@@ -127,6 +223,7 @@ def object_shape(
         vertices = irregular_vertices(irregular_seed, irregular_size)
         return ObjectShape(
             name, "mesh", objects.irregular_mass, vertices=vertices,
+            rest_height=float(-vertices[:, 2].min()),
             description=(
                 f"Table 1: irregular object (mass); convex hull of seeded random vertices, "
                 f"seed {irregular_seed}, about {irregular_size * 1e3:.0f} mm across"

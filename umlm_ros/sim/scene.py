@@ -32,8 +32,10 @@ from umlm_ros.sim.mjcf import (
     VEHICLE_ACTUATOR,
     SceneOptions,
     build_mjcf,
+    grasp_pose,
     scene_options,
 )
+from umlm_ros.sim.objects import PAPER_PREGRASP, GraspPose
 
 # Published joint-state names (issue 4) -> MJCF joint names. Angles in rad, travels in m.
 JOINT_STATE_NAMES: Mapping[str, str] = {
@@ -75,12 +77,17 @@ class UMLMScene:
         The motor's peak torque: commanded torque limits are clamped to it.
     motor_speed_limit : float, rad/s
         The motor's no-load speed: commanded speeds are clamped to it.
+    grasp_pose : GraspPose, optional
+        Motor angles of the object's loading cycle (default: the paper's pre-grasp pose);
+        :func:`umlm_ros.sim.cycle.run_loading_cycle` uses them unless told otherwise.
     """
 
     def __init__(
-        self, model: mujoco.MjModel, motor_torque_limit: float, motor_speed_limit: float
+        self, model: mujoco.MjModel, motor_torque_limit: float, motor_speed_limit: float,
+        grasp_pose: GraspPose = PAPER_PREGRASP,
     ) -> None:
         self.model = model
+        self.grasp_pose = grasp_pose
         self.data = mujoco.MjData(model)
         self.peak_torque = float(motor_torque_limit)
         self.peak_speed = float(motor_speed_limit)
@@ -115,7 +122,8 @@ class UMLMScene:
         """Build the MJCF (:func:`build_mjcf`, same arguments) and compile it."""
         options = scene_options(options, **overrides)
         model = mujoco.MjModel.from_xml_string(build_mjcf(params, options))
-        return cls(model, options.motor_torque_limit, options.motor_speed_limit)
+        return cls(model, options.motor_torque_limit, options.motor_speed_limit,
+                   grasp_pose(options))
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
