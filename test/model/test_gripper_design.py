@@ -130,7 +130,7 @@ def test_robust_spread_of_a_pressing_design_is_below_its_bound(params, problem):
     assert score.value[0] == pytest.approx(score.worst_spread[0])
 
 
-def test_designs_the_drive_cannot_reach_are_infeasible(problem, groups):
+def test_designs_that_do_not_fit_the_mechanism_are_infeasible(problem, groups):
     """l16 = 21 mm with group B's l21, l22: the finger loops do not close (they need 23 mm)."""
     short = groups[1].copy()
     short[0] = 0.021
