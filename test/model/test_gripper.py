@@ -215,11 +215,27 @@ def test_property_finger_closure_and_transmission(params, alpha2, alpha3):
 
 
 def test_gripper_input_transmits_well_over_the_stroke(gripper_input):
-    """docs/model.md states: bell crank >= 55 deg, drive coupler >= 29 deg for groups A, B."""
+    """docs/model.md states: bell crank >= 62.6 deg, drive coupler >= 54.5 deg for A and B."""
     state = gripper_input.solve(np.linspace(0.0, gripper_input.slider_stroke, 2001))
     angles = gripper_input.transmission_angles(state)
-    assert np.degrees(angles["bell_crank"].min()) >= 55.0
-    assert np.degrees(angles["drive"].min()) >= 29.0
+    assert np.degrees(angles["bell_crank"].min()) >= 62.65
+    assert np.degrees(angles["drive"].min()) >= 54.55
+
+
+def test_pusher_nears_its_dead_point_at_the_right_stop(gripper_input):
+    """docs/model.md: theta6 + alpha = 88.3 deg at the stop, the dead point at 1.04 x stroke.
+
+    Near the dead point h barely moves with the slider, so the fingers' loads, which reach
+    the slider through dh/ds, can hardly push it back off its stop.
+    """
+    stroke = gripper_input.slider_stroke
+    state = gripper_input.solve(np.linspace(0.0, stroke, 401))
+    end = math.degrees(state.theta6[-1] + gripper_input.geometry.alpha)
+    assert end == pytest.approx(88.3, abs=0.05)
+    rates = gripper_input.rates(state, 1.0)
+    assert np.all(rates.h_dot > 0.0)  # h still rises: the dead point lies beyond the stop
+    assert rates.h_dot[-1] < 0.1 * rates.h_dot[0]
+    assert np.all(np.diff(state.theta9) > 0.0)
 
 
 def test_finger_transmission_angles_stay_away_from_dead_points(finger):
