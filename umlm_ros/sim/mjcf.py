@@ -70,8 +70,8 @@ class SceneOptions:
     object_name: str = "sphere"
     """Grasped object: ``sphere``, ``cylinder``, ``prism`` or ``irregular`` (Table 1)."""
     object_pos: tuple[float, float, float] | None = None
-    """Object frame position in the world, m; None puts it on the support below the open
-    fingertips' midpoint at the pre-grasp pose ``theta1_pregrasp``."""
+    """Position of the object's frame (its centre) in the world, m; None puts the centre at the
+    grasp centre of the pre-grasp pose (``theta1_pregrasp``), on the support."""
     object_quat_wxyz: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
     """Object orientation, quaternion (w, x, y, z), MuJoCo order. The default lays the
     cylinder and the prism with their axes along world x, under the arm."""
@@ -108,7 +108,7 @@ class SceneOptions:
 
     motor_torque_limit: float = 60.0
     """Peak torque at joint A, N*m: the 120 W DC motor (Table 1) through a gearbox of about
-    150:1. Lifting the 4.94 kg cylinder needs about 50 N*m (docs/simulation.md); the sphere's
+    150:1. Lifting the 4.94 kg cylinder needs up to 49 N*m (docs/simulation.md); the sphere's
     loaded lift needs 29 N*m (Table 1: 30.5 N*m)."""
     motor_speed_limit: float = 2.0
     """No-load speed at joint A, rad/s (2 rad/s * 60 N*m = 120 W): the scene helper moves
@@ -983,7 +983,8 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--object", default="sphere", choices=OBJECT_NAMES,
                         help="grasped object (default: sphere)")
     parser.add_argument("--object-pos", type=float, nargs=3, default=None,
-                        metavar=("X", "Y", "Z"), help="object position in the world, m")
+                        metavar=("X", "Y", "Z"),
+                        help="position of the object's centre in the world, m")
     parser.add_argument("--support-height", type=float, default=None,
                         help="pedestal height under the object, m (default: the height that "
                              "puts the object at the grasp centre; 0: none)")

@@ -43,9 +43,8 @@ GRASP_POSES = {
 }
 """Each object's grasp pose. The cylinder (600 mm long, 4.94 kg, lying along x) is grasped
 with the arm 18 deg below horizontal (theta0 = 71.6 deg): the fingers close in the plane
-perpendicular to the arm, so at the paper's pose they would meet its cross-section 34 deg
-obliquely, and the lift from there would need more than the motor's peak torque
-(docs/simulation.md)."""
+perpendicular to the arm, so at the paper's pose they meet its cross-section 34 deg obliquely
+and slide along it as the arm lifts (docs/simulation.md)."""
 
 
 @dataclass(frozen=True)
