@@ -8,6 +8,7 @@ import pytest
 from umlm_ros.model.arm import ArmKinematics
 from umlm_ros.model.parameters import default_config_path, load_parameters
 from umlm_ros.sim.cycle import CycleCommands, run_loading_cycle
+from umlm_ros.sim.objects import GRASP_POSES
 from umlm_ros.sim.scene import UMLMScene
 
 LIFT_HEIGHT = 0.050  # m, issue 4
@@ -55,5 +56,13 @@ def test_loops_stay_closed_over_the_whole_cycle(sphere_cycle):
 
 @pytest.mark.parametrize("object_name", ["cylinder", "prism", "irregular"])
 def test_other_objects_are_grasped_lifted_and_held(object_name):
-    lift, slip = _lift_and_slip(_cycle(object_name))
+    """Each from its own grasp pose (docs/simulation.md); the slider never leaves the grip."""
+    record = _cycle(object_name)
+    lift, slip = _lift_and_slip(record)
     assert lift > LIFT_HEIGHT and slip < HOLD_SLIP
+    pose = GRASP_POSES[object_name]
+    descend = record.of("descend")
+    assert record.joints[descend[-1]]["theta1"] == pytest.approx(pose.theta1_pregrasp,
+                                                                 abs=math.radians(0.5))
+    hold = [record.joints[i]["slider"] for i in record.of("hold")]
+    assert np.ptp(hold) < 0.1e-3  # the fingers' loads do not push the slider back
