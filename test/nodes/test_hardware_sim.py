@@ -156,6 +156,31 @@ def test_motor_command_moves_theta1_and_lowers_the_arm(make_sim):
     assert after['theta0'][0] < before['theta0'][0] - math.radians(5.0)
 
 
+@pytest.mark.parametrize('object_name, pregrasp_deg, lift_deg',
+                         [('sphere', 153.8, 96.0), ('cylinder', 110.0, 65.0)])
+def test_a_topic_level_loading_cycle_lifts_the_object(make_sim, object_name, pregrasp_deg,
+                                                      lift_deg):
+    """What a user's script does: descend, one close-and-lift command, watch object_pose."""
+    sim = make_sim(real_time_factor=0.0, object=object_name)
+    start = sim.wait_for_message(PoseStamped, '/umlm/sim/object_pose')
+    pregrasp, lift = math.radians(pregrasp_deg), math.radians(lift_deg)
+    sim.publish(JointState, '/umlm/motor_command',
+                motor_command_message(MotorCommand(position=pregrasp, velocity=0.5)))
+    # The servo lags its target by the load over its stiffness (2000 N m/rad): up to 1 deg.
+    latest_joints(sim, lambda joints, msg: abs(joints['theta1'][0] - pregrasp) < math.radians(1.0),
+                  timeout=30.0)
+    sim.publish(JointState, '/umlm/motor_command',
+                motor_command_message(MotorCommand(position=lift, velocity=0.3)))
+    joints, _ = latest_joints(
+        sim, lambda joints, msg: abs(joints['theta1'][0] - lift) < math.radians(2.0),
+        timeout=30.0)
+    assert joints['slider'][0] > 0.02  # the slider closed the gripper on its way
+    lifted = sim.wait_for_message(
+        PoseStamped, '/umlm/sim/object_pose',
+        lambda msg: stamp_ns_of(msg.header.stamp) > stamp_ns_of(start.header.stamp) + 10**9)
+    assert lifted.pose.position.z - start.pose.position.z > 0.05
+
+
 def bad_motor_commands():
     def state(**fields):
         msg = JointState()
