@@ -7,7 +7,7 @@ import pytest
 
 from umlm_ros.model.arm import ArmKinematics
 from umlm_ros.model.parameters import default_config_path, load_parameters
-from umlm_ros.sim.cycle import CycleCommands, run_loading_cycle
+from umlm_ros.sim.cycle import CycleCommands, CycleRecord, run_loading_cycle
 from umlm_ros.sim.objects import GRASP_POSES
 from umlm_ros.sim.scene import UMLMScene
 
@@ -27,10 +27,26 @@ def sphere_cycle():
 
 
 def _lift_and_slip(record):
+    """Lift of the object's centre (m) and the largest motion of any of its points in the
+    palm over the hold (m): a long object turning in the grasp slips at its ends."""
     hold = record.of("hold")
     z = np.array(record.object_position)[:, 2]
-    in_palm = np.array(record.object_in_palm)
-    return z[hold[-1]] - z[0], np.linalg.norm(in_palm[hold[-1]] - in_palm[hold[0]])
+    return z[hold[-1]] - z[0], record.slip("hold")
+
+
+def test_slip_counts_the_turn_of_the_object_at_its_farthest_point():
+    record = CycleRecord(object_radius=0.3)
+    angle = 0.01
+    turn = np.array([[math.cos(angle), -math.sin(angle), 0.0],
+                     [math.sin(angle), math.cos(angle), 0.0], [0.0, 0.0, 1.0]])
+    for phase, shift, rotation in (("lift", 0.5, np.eye(3)), ("hold", 0.0, np.eye(3)),
+                                   ("hold", 1e-3, turn), ("hold", 0.0, np.eye(3))):
+        record.phase.append(phase)
+        record.object_in_palm.append(np.array([shift, 0.0, 0.0]))
+        record.object_rotation_in_palm.append(rotation)
+    assert record.slip("hold") == pytest.approx(1e-3 + 2 * math.sin(angle / 2) * 0.3)
+    with pytest.raises(ValueError, match="grasp"):
+        record.slip("grasp")
 
 
 def test_sphere_is_grasped_lifted_50_mm_and_held_2_s(sphere_cycle):

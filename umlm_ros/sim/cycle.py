@@ -40,18 +40,45 @@ class CycleCommands:
 
 @dataclass
 class CycleRecord:
-    """Samples of a cycle: time (s), commanded phase, joint positions, object and palm (m)."""
+    """Samples of a cycle: time (s), commanded phase, joint positions, object and palm (m).
+
+    ``object_in_palm`` and ``object_rotation_in_palm`` are the object frame's position (m) and
+    orientation (3 x 3) in the palm's frame; ``object_radius`` is the largest distance of any
+    point of the object from its frame's origin (m).
+    """
 
     time: list[float] = field(default_factory=list)
     phase: list[str] = field(default_factory=list)
     joints: list[dict[str, float]] = field(default_factory=list)
     object_position: list[np.ndarray] = field(default_factory=list)
     object_in_palm: list[np.ndarray] = field(default_factory=list)
+    object_rotation_in_palm: list[np.ndarray] = field(default_factory=list)
     loop_error: list[float] = field(default_factory=list)
+    object_radius: float = 0.0
 
     def of(self, phase: str) -> list[int]:
         """Return the sample indices of one phase."""
         return [i for i, name in enumerate(self.phase) if name == phase]
+
+    def slip(self, phase: str = "hold") -> float:
+        """Largest motion of any point of the object in the palm over ``phase``, m.
+
+        Measured from the phase's first sample: the bound |delta centre| + 2 sin(angle / 2) *
+        ``object_radius`` on every point of the rigid object, so a long object turning in the
+        grasp counts as slipping at its ends.
+        """
+        indices = self.of(phase)
+        if not indices:
+            raise ValueError(f"the record has no {phase!r} samples")
+        first = indices[0]
+        worst = 0.0
+        for i in indices[1:]:
+            shift = float(np.linalg.norm(self.object_in_palm[i] - self.object_in_palm[first]))
+            turn = self.object_rotation_in_palm[first].T @ self.object_rotation_in_palm[i]
+            cosine = float(np.clip(0.5 * (np.trace(turn) - 1.0), -1.0, 1.0))
+            chord = 2.0 * math.sin(0.5 * math.acos(cosine)) * self.object_radius
+            worst = max(worst, shift + chord)
+        return worst
 
 
 def _sample(scene: UMLMScene, record: CycleRecord, phase: str) -> None:
@@ -64,7 +91,14 @@ def _sample(scene: UMLMScene, record: CycleRecord, phase: str) -> None:
     record.object_position.append(obj.xpos.copy())
     rotation = palm.xmat.reshape(3, 3)
     record.object_in_palm.append(rotation.T @ (obj.xpos - palm.xpos))
+    record.object_rotation_in_palm.append(rotation.T @ obj.xmat.reshape(3, 3))
     record.loop_error.append(scene.loop_closure_errors().max)
+
+
+def _object_radius(scene: UMLMScene) -> float:
+    """Largest distance of the object's points from its body frame, m (MuJoCo's rbound)."""
+    geom = scene.model.geom("object_geom")
+    return float(np.linalg.norm(geom.pos) + geom.rbound[0])
 
 
 def run_loading_cycle(
@@ -84,7 +118,7 @@ def run_loading_cycle(
                        else commands.theta1_pregrasp)
     theta1_lift = (scene.grasp_pose.theta1_lift if commands.theta1_lift is None
                    else commands.theta1_lift)
-    record = CycleRecord()
+    record = CycleRecord(object_radius=_object_radius(scene))
     steps = max(1, round(commands.sample_period / scene.timestep))
 
     def run(duration: float, phase_of: Callable[[], str]) -> None:

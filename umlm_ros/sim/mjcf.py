@@ -34,7 +34,9 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
+import mujoco
 import numpy as np
+from scipy.optimize import brentq
 
 from umlm_ros.model import ModelError, UMLMParameters, load_parameters
 from umlm_ros.model.planar import FloatArray
@@ -81,11 +83,15 @@ class SceneOptions:
     when ``object_pos`` is given; 0: no pedestal.
     With h_base = 0.3 m the open fingertips never come lower than about 0.12 m above the
     ground, so objects stand on a pedestal, as on the paper's target vehicle (y_veh, Eq. 20)."""
-    grasp_depth: float = 0.095
+    grasp_depth: float | None = None
     """Depth of the grasp centre below the bell-crank pivot O3 along -y3, m: where the default
-    object's centre sits at the pre-grasp pose. At 95 mm the open proximal phalanges
-    (alpha1 = 55 deg) clear a 100 mm sphere by about 5 mm, and the fingertips reach 40 mm below
-    its centre."""
+    object's centre sits at the pre-grasp pose. None: the shallowest depth at which the open
+    phalanges clear the object by ``finger_clearance`` (:func:`clear_grasp_depth`, MuJoCo's
+    ``mj_geomDistance``), so that the descent does not press the fingers onto the object
+    (99.6 mm for the 100 mm sphere)."""
+    finger_clearance: float = 0.001
+    """Gap between the open phalanges and the object at the pre-grasp pose, m, for the default
+    ``grasp_depth``."""
     prism_length: float = 0.100
     """Pentagonal prism length, m (assumption: the paper gives only the 64 mm side)."""
     irregular_size: float = 0.090
@@ -143,8 +149,9 @@ class SceneOptions:
     """Each of l11, the bell crank, the pusher, kg."""
     palm_mass: float = 0.30
     """Palm plate with the finger bearings, kg (rigid with the arm)."""
-    phalanx_width: float = 0.020
-    """Phalanx width along the arm, m (assumption)."""
+    phalanx_width: float = 0.030
+    """Phalanx width along the arm, m (assumption). At 20 mm the 600 mm cylinder turned 0.5 deg
+    in the 2 s hold, so its ends moved 3 mm; at 30 mm 0.3 deg (docs/simulation.md)."""
     phalanx_thickness: float = 0.010
     """Phalanx thickness in the finger plane, m (assumption)."""
     phalanx_density: float = 2700.0
@@ -167,10 +174,11 @@ class SceneOptions:
     ground_friction: float = 1.0
     """Friction of the ground and the pedestal against the object."""
 
-    impratio: float = 100.0
-    """MuJoCo's ratio of frictional to normal constraint impedance (elliptic cones). Soft
-    friction lets a held object creep: at 10 the 4.94 kg cylinder slides 1 mm/s along its
-    axis in the hold, at 100 0.15 mm/s (docs/simulation.md)."""
+    impratio: float = 200.0
+    """MuJoCo's ratio of frictional to normal constraint impedance (elliptic cones; Menagerie's
+    legged robots use 100). Soft friction lets a held object creep, about in inverse
+    proportion: in the 2 s hold the ends of the 4.94 kg cylinder move 2.1 mm at 100, 1.2 mm at
+    200, 0.8 mm at 300; at 10, MuJoCo's usual setting, it slid 1 mm/s (docs/simulation.md)."""
 
     timestep: float = 0.0005
     """Simulation time step, s."""
@@ -198,7 +206,7 @@ class SceneOptions:
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} = {value!r} must be a finite positive number")
         non_negative = (
-            "slider_preload", "motor_kv", "motor_armature", "vehicle_kv", "grasp_depth",
+            "slider_preload", "motor_kv", "motor_armature", "vehicle_kv", "finger_clearance",
             "finger_joint_damping", "joint_damping", "ground_friction", "arm_ballast_mass",
             "arm_pivot_friction",
         )
@@ -206,6 +214,13 @@ class SceneOptions:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} = {value!r} must be a finite number >= 0")
+        if self.grasp_depth is not None and not (
+            isinstance(self.grasp_depth, int | float) and math.isfinite(self.grasp_depth)
+            and self.grasp_depth >= 0.0
+        ):
+            raise ValueError(
+                f"grasp_depth = {self.grasp_depth!r} must be None or a finite number >= 0"
+            )
         if self.support_height is not None and not (
             math.isfinite(self.support_height) and self.support_height >= 0.0
         ):
@@ -324,13 +339,20 @@ def _defaults(root: ET.Element, options: SceneOptions, friction: float) -> None:
         "test/sim/test_scene.py measures the loop error.",
     )
     ET.SubElement(default, "equality", {"solref": timeconst, "solimp": solimp})
+    _Builder.comment(
+        default,
+        "Phalanx contacts have condim 4: the sliding friction of Table 1 and MuJoCo's default "
+        "torsional friction (0.005 m), so that a grasp resists turning about the line between "
+        "its contacts. With condim 3 the irregular object turned 78 deg in the grasp as it was "
+        "lifted (docs/simulation.md).",
+    )
     classes = {
         "bar": {"geom": {"type": "capsule", "size": "0.008", "rgba": "0.55 0.57 0.6 1"}},
         "gripper_bar": {"geom": {"type": "capsule", "size": "0.004", "rgba": "0.3 0.45 0.7 1"}},
         "finger_bar": {"geom": {"type": "capsule", "size": "0.002", "rgba": "0.8 0.6 0.2 1"}},
         "phalanx": {
             "geom": {
-                "type": "box", "contype": str(PHALANX_BIT),
+                "type": "box", "contype": str(PHALANX_BIT), "condim": "4",
                 "conaffinity": str(PHALANX_BIT | ENVIRONMENT_BIT), "group": "2",
                 "friction": _fmt([friction, 0.005, 0.0001]), "rgba": "0.85 0.35 0.25 1",
             }
@@ -463,8 +485,61 @@ def grasp_pose(options: SceneOptions) -> GraspPose:
 
 def grasp_centre(params: UMLMParameters, options: SceneOptions) -> FloatArray:
     """World point ``grasp_depth`` below O3 along -y3 at the pre-grasp pose, m."""
+    depth = options.grasp_depth
+    if depth is None:
+        depth = clear_grasp_depth(params, options)
     pregrasp = assemble(params, grasp_pose(options).theta1_pregrasp, options.vehicle_x)
-    return pregrasp.o3.point(np.array([0.0, -options.grasp_depth]))
+    return pregrasp.o3.point(np.array([0.0, -depth]))
+
+
+_DEPTH_SCAN = np.arange(0.040, 0.250, 0.001)  # m below O3: where clear_grasp_depth looks
+_DISTANCE_CUTOFF = 0.1  # m: mj_geomDistance reports at most this
+
+
+def clear_grasp_depth(params: UMLMParameters, options: SceneOptions) -> float:
+    """Return the shallowest depth below O3 (m) at which the open fingers clear the object.
+
+    The scene is built once at the pre-grasp pose (the keyframe there, topology 1, fingers
+    open), and the object is moved along -y3 below O3; MuJoCo's ``mj_geomDistance`` gives
+    its distance to each phalanx. The result is where that distance first reaches
+    ``options.finger_clearance`` (scanned in 1 mm steps, then refined by scipy's ``brentq``).
+
+    Raises
+    ------
+    ValueError
+        If no depth in 40-250 mm clears the object.
+    """
+    pose = grasp_pose(options)
+    probe = replace(options, theta1_home=pose.theta1_pregrasp, grasp_depth=0.3,
+                    support_height=0.0, object_pos=None)
+    model = mujoco.MjModel.from_xml_string(build_mjcf(params, probe))
+    data = mujoco.MjData(model)
+    address = int(model.joint("object_joint").qposadr[0])
+    target = model.geom("object_geom").id
+    phalanges = [model.geom(f"{side}_{part}_geom").id
+                 for side in ("left", "right") for part in PHALANX_NAMES]
+    o3 = assemble(params, pose.theta1_pregrasp, options.vehicle_x).o3
+
+    def gap(depth: float) -> float:
+        centre = o3.point(np.array([0.0, -depth]))
+        data.qpos[address:address + 3] = (centre[0], 0.0, centre[2])
+        mujoco.mj_kinematics(model, data)
+        return min(mujoco.mj_geomDistance(model, data, target, geom, _DISTANCE_CUTOFF, None)
+                   for geom in phalanges) - options.finger_clearance
+
+    previous = None
+    for depth in _DEPTH_SCAN:
+        value = gap(float(depth))
+        if value >= 0.0:
+            if previous is None:
+                return float(depth)
+            return float(brentq(gap, float(depth) - 0.001, float(depth), xtol=1e-6))
+        previous = value
+    raise ValueError(
+        f"the open fingers do not clear the {options.object_name} by "
+        f"{options.finger_clearance * 1e3:.1f} mm at any depth from "
+        f"{_DEPTH_SCAN[0] * 1e3:.0f} to {_DEPTH_SCAN[-1] * 1e3:.0f} mm below O3"
+    )
 
 
 def support_top(params: UMLMParameters, options: SceneOptions, shape: ObjectShape) -> float:
@@ -531,6 +606,8 @@ def build_mjcf(
     """
     params = load_parameters() if params is None else params
     options = scene_options(options, **overrides)
+    if options.grasp_depth is None and options.object_pos is None:
+        options = replace(options, grasp_depth=clear_grasp_depth(params, options))
     assembly = assemble(params, options.theta1_home, options.vehicle_x)
     friction = params.dynamics.static_friction if options.friction is None else options.friction
     builder = _Builder(assembly, options)
