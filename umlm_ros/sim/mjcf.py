@@ -149,9 +149,8 @@ class SceneOptions:
     """Each of l11, the bell crank, the pusher, kg."""
     palm_mass: float = 0.30
     """Palm plate with the finger bearings, kg (rigid with the arm)."""
-    phalanx_width: float = 0.030
-    """Phalanx width along the arm, m (assumption). At 20 mm the 600 mm cylinder turned 0.5 deg
-    in the 2 s hold, so its ends moved 3 mm; at 30 mm 0.3 deg (docs/simulation.md)."""
+    phalanx_width: float = 0.020
+    """Phalanx width along the arm, m (assumption)."""
     phalanx_thickness: float = 0.010
     """Phalanx thickness in the finger plane, m (assumption)."""
     phalanx_density: float = 2700.0
@@ -176,9 +175,9 @@ class SceneOptions:
 
     impratio: float = 200.0
     """MuJoCo's ratio of frictional to normal constraint impedance (elliptic cones; Menagerie's
-    legged robots use 100). Soft friction lets a held object creep, about in inverse
-    proportion: in the 2 s hold the ends of the 4.94 kg cylinder move 2.1 mm at 100, 1.2 mm at
-    200, 0.8 mm at 300; at 10, MuJoCo's usual setting, it slid 1 mm/s (docs/simulation.md)."""
+    legged robots use 100). Soft friction lets a held object creep: over the 2 s hold the
+    farthest point of the 4.94 kg cylinder moves 1.8 mm at 10, 0.54 mm at 100, 0.28 mm at 200
+    and 0.20 mm at 300 (docs/simulation.md)."""
 
     timestep: float = 0.0005
     """Simulation time step, s."""
@@ -343,8 +342,8 @@ def _defaults(root: ET.Element, options: SceneOptions, friction: float) -> None:
         default,
         "Phalanx contacts have condim 4: the sliding friction of Table 1 and MuJoCo's default "
         "torsional friction (0.005 m), so that a grasp resists turning about the line between "
-        "its contacts. With condim 3 the irregular object turned 78 deg in the grasp as it was "
-        "lifted (docs/simulation.md).",
+        "its contacts. With condim 3 the irregular object turned 101 deg in the grasp as it was "
+        "lifted, and fell (docs/simulation.md).",
     )
     classes = {
         "bar": {"geom": {"type": "capsule", "size": "0.008", "rgba": "0.55 0.57 0.6 1"}},
