@@ -8,7 +8,14 @@ import pytest
 from scipy.spatial import ConvexHull
 
 from umlm_ros.model import load_parameters
-from umlm_ros.sim.mjcf import build_mjcf, grasp_centre, grasp_pose, scene_options
+from umlm_ros.sim.mjcf import (
+    SceneOptions,
+    build_mjcf,
+    clear_grasp_depth,
+    grasp_centre,
+    grasp_pose,
+    scene_options,
+)
 from umlm_ros.sim.objects import (
     GRASP_POSES,
     OBJECT_NAMES,
@@ -18,6 +25,7 @@ from umlm_ros.sim.objects import (
     rotation_onto,
     solid_centroid,
 )
+from umlm_ros.sim.readout import SceneReadout
 from umlm_ros.sim.scene import UMLMScene
 
 SEEDS = range(8)
@@ -108,3 +116,33 @@ def test_a_given_pregrasp_angle_moves_the_default_placement(params):
     assert np.linalg.norm(paper - own) > 0.05
     assert grasp_pose(scene_options(theta1_pregrasp=math.radians(140.0))).theta1_pregrasp == (
         pytest.approx(math.radians(140.0)))
+
+
+@pytest.mark.parametrize('object_name', OBJECT_NAMES)
+def test_the_open_fingers_clear_each_object_at_its_pregrasp_pose(object_name):
+    """The default depth leaves finger_clearance (1 mm) between open phalanges and object."""
+    pose = GRASP_POSES[object_name]
+    scene = UMLMScene.from_parameters(object_name=object_name,
+                                      theta1_home=pose.theta1_pregrasp)
+    model, data = scene.model, scene.data
+    target = model.geom('object_geom').id
+    gaps = [mujoco.mj_geomDistance(model, data, target, model.geom(f'{side}_{part}_geom').id,
+                                   0.1, None)
+            for side in ('left', 'right') for part in ('proximal', 'middle', 'distal')]
+    assert min(gaps) == pytest.approx(SceneOptions().finger_clearance, abs=2e-5)
+
+
+@pytest.mark.parametrize('object_name', OBJECT_NAMES)
+def test_the_descent_does_not_press_the_fingers_onto_the_object(object_name):
+    """Every phalanx is free of contact when the arm arrives at the pre-grasp pose."""
+    scene = UMLMScene.from_parameters(object_name=object_name)
+    pregrasp = scene.grasp_pose.theta1_pregrasp
+    scene.command_motor(position=pregrasp, velocity=0.5)
+    scene.step_for(abs(pregrasp - scene.joint_positions()['theta1']) / 0.5 + 0.5)
+    wrenches = SceneReadout(scene).phalanx_wrenches()
+    assert np.max(np.abs(wrenches.force)) == 0.0
+
+
+def test_an_object_the_fingers_never_clear_is_refused(params):
+    with pytest.raises(ValueError, match='do not clear the sphere by 200.0 mm'):
+        clear_grasp_depth(params, scene_options(finger_clearance=0.2))
