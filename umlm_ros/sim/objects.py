@@ -90,7 +90,7 @@ def pentagonal_prism_vertices(side: float, length: float) -> FloatArray:
 
 
 def irregular_vertices(seed: int, size: float, count: int = 24) -> FloatArray:
-    """Vertices (m) of a seeded random convex body about ``size`` across, on a stable face.
+    """Vertices (m) of a seeded random convex body (radii 0.3-0.5 x ``size``) on a stable face.
 
     Directions are uniform on the sphere and radii uniform in [0.3, 0.5] * size, with a
     per-axis stretch in [0.8, 1.2]; one seed always gives the same body. The body is then
@@ -167,6 +167,12 @@ def rotation_onto(source: FloatArray, target: FloatArray) -> FloatArray:
     return np.eye(3) + sine * skew + (1.0 - cosine) * skew @ skew
 
 
+def _mesh_shape(name: str, mass: float, vertices: FloatArray, description: str) -> ObjectShape:
+    """Return a convex mesh object resting on its lowest vertices (frame at its centre)."""
+    return ObjectShape(name, "mesh", mass, vertices=vertices,
+                       rest_height=float(-vertices[:, 2].min()), description=description)
+
+
 def object_shape(
     name: str,
     objects: TestObjects,
@@ -209,23 +215,16 @@ def object_shape(
             description="Table 1 / Sec. 6: cylinder lying with its axis along the arm (x)",
         )
     if name == "prism":
-        vertices = pentagonal_prism_vertices(objects.prism_side, prism_length)
-        return ObjectShape(
-            name, "mesh", objects.prism_mass, vertices=vertices,
-            rest_height=float(-vertices[:, 2].min()),
-            description=(
-                f"Table 1: regular pentagonal prism, side {objects.prism_side * 1e3:.0f} mm; "
-                f"length {prism_length * 1e3:.0f} mm assumed; axis along x, a face down"
-            ),
+        return _mesh_shape(
+            name, objects.prism_mass,
+            pentagonal_prism_vertices(objects.prism_side, prism_length),
+            f"Table 1: regular pentagonal prism, side {objects.prism_side * 1e3:.0f} mm; "
+            f"length {prism_length * 1e3:.0f} mm assumed; axis along x, a face down",
         )
     if name == "irregular":
-        vertices = irregular_vertices(irregular_seed, irregular_size)
-        return ObjectShape(
-            name, "mesh", objects.irregular_mass, vertices=vertices,
-            rest_height=float(-vertices[:, 2].min()),
-            description=(
-                f"Table 1: irregular object (mass); convex hull of seeded random vertices, "
-                f"seed {irregular_seed}, about {irregular_size * 1e3:.0f} mm across"
-            ),
+        return _mesh_shape(
+            name, objects.irregular_mass, irregular_vertices(irregular_seed, irregular_size),
+            f"Table 1: irregular object (mass); convex hull of seeded random vertices, "
+            f"seed {irregular_seed}, radii 0.3-0.5 x {irregular_size * 1e3:.0f} mm",
         )
     raise ValueError(f"object = {name!r} is not one of {', '.join(OBJECT_NAMES)}")
