@@ -526,14 +526,12 @@ def clear_grasp_depth(params: UMLMParameters, options: SceneOptions) -> float:
         return min(mujoco.mj_geomDistance(model, data, target, geom, _DISTANCE_CUTOFF, None)
                    for geom in phalanges) - options.finger_clearance
 
-    previous = None
-    for depth in _DEPTH_SCAN:
-        value = gap(float(depth))
-        if value >= 0.0:
-            if previous is None:
-                return float(depth)
-            return float(brentq(gap, float(depth) - 0.001, float(depth), xtol=1e-6))
-        previous = value
+    for index, depth in enumerate(_DEPTH_SCAN.tolist()):
+        if gap(depth) >= 0.0:
+            if index == 0:
+                return depth
+            # The previous depth, 1 mm shallower, did not clear: the crossing lies between.
+            return float(brentq(gap, depth - 0.001, depth, xtol=1e-6))
     raise ValueError(
         f"the open fingers do not clear the {options.object_name} by "
         f"{options.finger_clearance * 1e3:.1f} mm at any depth from "
