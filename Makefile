@@ -1,6 +1,8 @@
 # Development entry points. Every target bootstraps $(VENV) first if it is missing or stale.
 #   make demo   write the kinematics report to build/demo
-#   make test   lint, then the whole pytest suite (what .ci/run does)
+#   make test   lint, then the whole pytest suite (what .ci/run does); one verdict everywhere:
+#               property tests run a fixed, derandomized set of examples
+#   make test-thorough  the same suite, property tests with 5000 random examples each (opt-in)
 #   make lint   ruff check
 #   make bench  run the benchmarks
 #   make clean  remove build products (keeps the venv); make distclean also removes the venv
@@ -19,7 +21,7 @@ PIP_FILTER := grep -v 'is ignored: it is neither a file nor a directory' || true
 LINT_PATHS := $(wildcard umlm_ros test bench setup.py)
 BENCH_CMD ?= $(PY) -m bench
 
-.PHONY: venv demo test lint bench clean distclean
+.PHONY: venv demo test test-thorough lint bench clean distclean
 
 venv: $(STAMP)
 
@@ -44,6 +46,10 @@ lint: $(STAMP)
 
 test: lint
 	$(PY) -m pytest
+
+# Random examples: a new counterexample is printed with its reproduction blob.
+test-thorough: $(STAMP)
+	$(PY) -m pytest --hypothesis-profile thorough
 
 bench: $(STAMP)
 	$(BENCH_CMD)

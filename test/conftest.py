@@ -12,12 +12,13 @@ import random
 os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(1, 101))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
-# Property tests: random examples on a developer's machine (to find new counterexamples),
-# a fixed, derandomized set in CI (so that a landing never depends on luck).
+# Property tests: the same fixed, derandomized examples on every machine and every run, so that
+# `make test` gives one verdict everywhere. Random hunting for new counterexamples is opt-in:
+# `make test-thorough` (pytest --hypothesis-profile thorough): 5000 random examples a property.
 from hypothesis import settings  # noqa: E402
 
-settings.register_profile('ci', derandomize=True, deadline=None, print_blob=True, max_examples=200)
-settings.register_profile('dev', deadline=None, print_blob=True, max_examples=200)
-# `pytest --hypothesis-profile thorough` for a long hunt before touching the solvers.
-settings.register_profile('thorough', deadline=None, print_blob=True, max_examples=5000)
-settings.load_profile('ci' if os.environ.get('CI') else 'dev')
+settings.register_profile('derandomized', derandomize=True, deadline=None, print_blob=True,
+                          max_examples=200)
+settings.register_profile('thorough', derandomize=False, deadline=None, print_blob=True,
+                          max_examples=5000)
+settings.load_profile('derandomized')

@@ -86,21 +86,61 @@ def test_nan_counts_as_infinitely_bad():
     assert result.x[0] >= 0.0 and np.isfinite(result.fun)
 
 
+def _wall_problem(low, width):
+    """A box whose optimum lies outside, beyond the upper corner: particles press the walls."""
+    lower = np.array(low, dtype=float)
+    upper = lower + width
+    centre = upper + 3.0 * width
+    return (lambda x: np.sum((x - centre) ** 2, axis=1)), lower, upper
+
+
 @given(
     seed=st.integers(0, 2**32 - 1),
     low=st.lists(st.floats(-10.0, 0.0), min_size=1, max_size=5),
     width=st.floats(0.01, 20.0),
+    restitution=st.sampled_from([0.0, 0.5, 1.0]),
 )
-def test_property_particles_never_leave_the_bounds(seed, low, width):
-    lower = np.array(low)
-    upper = lower + width
-    centre = upper + 3.0 * width  # the optimum lies outside the box: particles press the wall
-    swarm = ParticleSwarm(lambda x: np.sum((x - centre) ** 2, axis=1), (lower, upper),
-                          n_particles=12, rng=seed)
+def test_property_particles_never_leave_the_bounds(seed, low, width, restitution):
+    fun, lower, upper = _wall_problem(low, width)
+    swarm = ParticleSwarm(fun, (lower, upper), n_particles=12, rng=seed,
+                          options=SwarmOptions(wall_restitution=restitution))
     for _ in range(15):
         swarm.step()
         assert np.all(swarm.position >= lower) and np.all(swarm.position <= upper)
-    np.testing.assert_allclose(swarm.best_x, upper, atol=1e-9)
+        assert np.all(swarm.personal_best >= lower) and np.all(swarm.personal_best <= upper)
+
+
+def test_a_swarm_pressing_a_wall_reaches_the_corner_exactly():
+    # The optimum of the box is its upper corner; a clamped particle sits exactly on the face.
+    fun, lower, upper = _wall_problem([-3.0, -1.0, 0.0, 2.0, -7.0], 2.5)
+    swarm = ParticleSwarm(fun, (lower, upper), n_particles=12, rng=11)
+    for _ in range(100):
+        swarm.step()
+    np.testing.assert_array_equal(swarm.best_x, upper)
+
+
+# The example hypothesis found (issue 8): with absorbing walls this swarm collapses onto
+# (0, 1, 1, 1, 1), the lower wall of x0 where the objective is worst along x0, and every
+# particle stops there for good (position = own best = global best, velocity 0).
+FROZEN_SEED, FROZEN_LOW, FROZEN_WIDTH = 487052, [0.0] * 5, 1.0
+
+
+def test_absorbing_walls_freeze_this_swarm_on_the_wrong_face():
+    fun, lower, upper = _wall_problem(FROZEN_LOW, FROZEN_WIDTH)
+    swarm = ParticleSwarm(fun, (lower, upper), n_particles=12, rng=FROZEN_SEED,
+                          options=SwarmOptions(wall_restitution=0.0))
+    for _ in range(200):
+        swarm.step()
+    assert np.all(swarm.velocity == 0.0)
+    np.testing.assert_array_equal(swarm.best_x, [0.0, 1.0, 1.0, 1.0, 1.0])
+
+
+def test_damped_reflection_lets_the_same_swarm_find_the_corner():
+    fun, lower, upper = _wall_problem(FROZEN_LOW, FROZEN_WIDTH)
+    swarm = ParticleSwarm(fun, (lower, upper), n_particles=12, rng=FROZEN_SEED)
+    for _ in range(200):
+        swarm.step()
+    np.testing.assert_array_equal(swarm.best_x, upper)
 
 
 @pytest.mark.parametrize(
@@ -125,6 +165,8 @@ def test_bad_options_are_refused_by_name():
         SwarmOptions(inertia=-0.1)
     with pytest.raises(ValueError, match="stall_iterations = 0"):
         SwarmOptions(stall_iterations=0)
+    with pytest.raises(ValueError, match=r"wall_restitution = 1.5 must be in \[0, 1\]"):
+        SwarmOptions(wall_restitution=1.5)
 
 
 def test_objective_with_the_wrong_shape_is_refused():

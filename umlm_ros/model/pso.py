@@ -10,8 +10,16 @@ phi = 4.1, written as an equivalent inertia weight. MATLAB's ``particleswarm``, 
 used, has the same self and social weights, 1.49. The swarm keeps a single global best: a
 full topology.
 
-Bounds: a particle that leaves the box is put back on the nearest face, and the offending
-velocity component is set to zero ("absorbing walls", as in MATLAB's ``particleswarm``).
+Bounds: a particle that leaves the box is put back on the nearest face, so the face itself is
+evaluated (optima on a bound, like l16 = 30 mm in the gripper design, are reached exactly), and
+the offending velocity component is reversed and damped, v <- -wall_restitution * v (Clerc's
+"deterministic back", 2006, with his 0.5; compared with other bound handlings by Helwig,
+Branke and Mostaghim, IEEE TEC 2013). ``wall_restitution = 0`` gives the absorbing walls of
+MATLAB's ``particleswarm`` (velocity set to zero), which can freeze the swarm for good: every
+particle clamped onto the same face point, its own best and the global best, with zero
+velocity, so no term of the update moves it again, even where the face is the worst side of
+the box (``test/model/test_pso.py`` keeps such a case). With the damped reflection a clamped
+particle leaves the face on its next step and the search goes on.
 Velocities are limited to ``velocity_limit * (ub - lb)`` per dimension.
 
 Convergence: the run succeeds when the best value has changed by at most
@@ -40,12 +48,17 @@ class SwarmOptions:
     social: float = 1.49618
     velocity_limit: float = 0.5
     stall_iterations: int = 20
+    wall_restitution: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("inertia", "cognitive", "social", "velocity_limit"):
+        for name in ("inertia", "cognitive", "social", "velocity_limit", "wall_restitution"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} = {value!r} must be a finite number >= 0")
+        if not self.wall_restitution <= 1.0:
+            raise ValueError(
+                f"wall_restitution = {self.wall_restitution!r} must be in [0, 1]"
+            )
         if self.velocity_limit <= 0.0:
             raise ValueError(f"velocity_limit = {self.velocity_limit!r} must be > 0")
         if int(self.stall_iterations) != self.stall_iterations or self.stall_iterations < 1:
@@ -190,7 +203,7 @@ class ParticleSwarm:
         self.position += self.velocity
         outside = (self.position < self.lower) | (self.position > self.upper)
         np.clip(self.position, self.lower, self.upper, out=self.position)
-        self.velocity[outside] = 0.0
+        self.velocity[outside] *= -o.wall_restitution
         values = self._evaluate(self.position)
         improved = values < self.personal_best_fun
         self.personal_best[improved] = self.position[improved]
