@@ -14,6 +14,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
+from umlm_ros.model.commands import MotorLimits, check_motor_command
 from umlm_ros.model.parameters import default_config_path
 from umlm_ros.nodes import hardware_sim
 from umlm_ros.nodes.conversions import (
@@ -24,12 +25,7 @@ from umlm_ros.nodes.conversions import (
     vector_of,
 )
 from umlm_ros.nodes.errors import CommandError, ConfigurationError
-from umlm_ros.nodes.hardware_sim import (
-    PARAMETERS,
-    HardwareSim,
-    MotorLimits,
-    check_motor_command,
-)
+from umlm_ros.nodes.hardware_sim import PARAMETERS, HardwareSim
 from umlm_ros.sim.scene import JOINT_STATE_NAMES
 
 WRENCH_NAMES = [f'{side}_{index}' for side in ('left', 'right') for index in (1, 2, 3)]
@@ -127,8 +123,10 @@ def test_real_time_factor_paces_the_clock(make_sim):
 
 def test_run_time_change_of_real_time_factor_is_validated(make_sim):
     sim = make_sim(real_time_factor=1.0)
-    refused = sim.node.set_parameters([Parameter('real_time_factor', value=-1.0)])[0]
-    assert not refused.successful and 'real_time_factor' in refused.reason
+    for bad in (-1.0, math.nan, math.inf, 101.0):
+        refused = sim.node.set_parameters([Parameter('real_time_factor', value=bad)])[0]
+        assert not refused.successful and 'real_time_factor' in refused.reason, bad
+        assert sim.node.runner.real_time_factor == 1.0
     read_only = sim.node.set_parameters([Parameter('timestep', value=0.001)])[0]
     assert not read_only.successful
     accepted = sim.node.set_parameters([Parameter('real_time_factor', value=0.0)])[0]
@@ -311,7 +309,7 @@ def test_reset_returns_to_the_keyframe_and_replaces_the_object(make_sim):
     def push_object_aside():  # runs on the physics thread, like every request
         scene.data.qpos[address] += 0.2
 
-    assert sim.node._post(push_object_aside).done.wait(5.0)
+    assert sim.node.runner.post(push_object_aside).done.wait(5.0)
     x0 = initial_object.pose.position.x
     sim.wait_for_message(PoseStamped, '/umlm/sim/object_pose',
                          lambda msg: msg.pose.position.x > x0 + 0.1)
@@ -353,7 +351,7 @@ def test_namespace_remap_moves_every_relative_name_but_not_clock(make_sim):
     ('values', 'named', 'allowed'),
     [
         ({'real_time_factor': -1.0}, 'real_time_factor', '[0, 100]'),
-        ({'real_time_factor': 1}, 'real_time_factor', 'DOUBLE'),
+        ({'real_time_factor': 'fast'}, 'real_time_factor', 'DOUBLE'),
         ({'timestep': 0.1}, 'timestep', '[0.0001, 0.002] s'),
         ({'publish_rate': 0.0}, 'publish_rate', '[1, 1000] Hz'),
         ({'publish_rate': 1000.0, 'timestep': 0.002}, 'publish_rate', '[1, 500] Hz'),
@@ -363,7 +361,9 @@ def test_namespace_remap_moves_every_relative_name_but_not_clock(make_sim):
         ({'object_position': [0.5, 0.0]}, 'object_position', '3 values'),
         ({'object_position': [0.5, math.nan, 0.2]}, 'object_position', '3 values'),
         ({'gripper_group': 'Z'}, 'gripper_group', 'A, B'),
-        ({'params_files': ['/nonexistent/umlm.yaml']}, 'params_files', 'cannot read'),
+        ({'arm.l7': 5.0}, 'arm.l7', '[0.01, 1] m'),
+        ({'gripper_groups.B.k1': 2.0}, 'gripper_groups.B.k1', '[0.01, 1] N*m/rad'),
+        ({'arm.l7': 'long'}, 'arm.l7', 'DOUBLE'),
     ],
 )
 def test_a_bad_parameter_is_refused_with_its_name_and_allowed_values(
@@ -382,7 +382,11 @@ def test_defaults_are_the_contract(ros_context):
                     'publish_rate': 100.0, 'seed': 0, 'timestep': 0.0005}
         for name, value in expected.items():
             assert node.get_parameter(name).value == value, name
-        assert node.get_parameter('params_files').value[0].endswith('config/umlm.yaml')
+        assert node.get_parameter('arm.l7').value == pytest.approx(0.2)
+        assert node.get_parameter('gripper_groups.B.k1').value == pytest.approx(0.3465)
+        umlm = node.describe_parameter('arm.l7')
+        assert umlm.read_only and 'assumption' in umlm.description and '(m)' in umlm.description
+        assert umlm.floating_point_range[0].to_value == pytest.approx(1.0)
         descriptor = node.describe_parameter('timestep')
         assert descriptor.read_only and '(s)' in descriptor.description
         assert descriptor.floating_point_range[0].to_value == pytest.approx(0.002)
@@ -401,7 +405,7 @@ def test_a_physics_failure_is_not_fatal_when_the_scene_diverges(make_sim):
         scene.command_motor(position=math.radians(90.0))
         scene.data.qvel[:] = math.nan
 
-    request = sim.node._post(poison)
+    request = sim.node.runner.post(poison)
     assert request.done.wait(5.0)
     assert sim.spin_until(lambda: sim.node.paused)
     assert sim.node.failure is None
@@ -426,17 +430,57 @@ def test_docs_list_every_parameter_topic_and_service_of_the_node():
         assert f'| `{shown}` |' in section, name
 
 
-def test_an_optimiser_group_file_can_be_added_and_selected(ros_context, tmp_path):
+GROUP_FILE = (
+    '/**:\n  ros__parameters:\n    gripper_groups:\n      pso_test:\n'
+    '        l16: 0.028\n        l21: 0.015\n        l22: 0.0135\n        k1: 0.25\n'
+    '        k2: 0.75\n        tau_s1: 0.18\n        tau_s2: 0.19\n'
+    '    gripper_group: pso_test\n'
+)
+
+
+def test_params_files_set_the_umlm_parameters_the_ros_way(ros_context, tmp_path):
+    """--params-file twice: the packaged file, then an optimiser's group file; -p wins last."""
     group = tmp_path / 'pso_test.yaml'
-    group.write_text(
-        '/**:\n  ros__parameters:\n    gripper_groups:\n      pso_test:\n'
-        '        l16: 0.028\n        l21: 0.015\n        l22: 0.0135\n        k1: 0.25\n'
-        '        k2: 0.75\n        tau_s1: 0.18\n        tau_s2: 0.19\n')
-    node = HardwareSim(context=ros_context, parameter_overrides=parameters(
-        params_files=[str(default_config_path()), str(group)], gripper_group='pso_test'))
+    group.write_text(GROUP_FILE)
+    override = tmp_path / 'arm.yaml'
+    override.write_text('/umlm/hardware_sim:\n  ros__parameters:\n    objects:\n'
+                        '      sphere_mass: 0.6\n'
+                        '    dynamics:\n      motor_power: 100\n')
+    node = HardwareSim(context=ros_context, autostart=False, cli_args=[
+        '--ros-args', '--params-file', str(default_config_path()),
+        '--params-file', str(group), '--params-file', str(override),
+        '-p', 'real_time_factor:=0.0'])
     try:
         assert node.config.gripper_group == 'pso_test'
+        assert node.params.group.k1 == pytest.approx(0.25)
+        assert node.get_parameter('gripper_groups.pso_test.k2').value == pytest.approx(0.75)
+        assert node.describe_parameter('gripper_groups.pso_test.k2').read_only
+        assert node.params.objects.sphere_mass == pytest.approx(0.6)  # the node's own entry
+        assert node.get_parameter('dynamics.motor_power').value == 100.0  # int for a double
+        assert node.params.arm.l8 == pytest.approx(0.2)  # untouched: the packaged default
         model = node._scene.model
         assert model.jnt_stiffness[model.joint('left_alpha2_joint').id] == pytest.approx(0.25)
     finally:
         node.destroy_node()
+
+
+def test_an_incomplete_group_in_a_params_file_is_refused_naming_what_is_missing(
+        ros_context, tmp_path):
+    group = tmp_path / 'partial.yaml'
+    group.write_text('/**:\n  ros__parameters:\n    gripper_groups:\n      C:\n'
+                     '        l16: 0.028\n')
+    with pytest.raises(ConfigurationError, match=r"group 'C' is incomplete.*gripper_groups.C.l21"):
+        HardwareSim(context=ros_context, cli_args=['--ros-args', '--params-file', str(group)])
+
+
+def test_a_relation_between_parameters_is_checked_at_start_up(ros_context):
+    with pytest.raises(ConfigurationError, match='theta4_right_stop'):
+        HardwareSim(context=ros_context, parameter_overrides=parameters(
+            **{'arm.theta4_right_stop': 0.7}))
+
+
+def test_run_time_change_of_a_umlm_parameter_is_refused_as_read_only(make_sim):
+    sim = make_sim(real_time_factor=0.0)
+    refused = sim.node.set_parameters([Parameter('arm.l7', value=0.25)])[0]
+    assert not refused.successful and 'read-only' in refused.reason
+    assert sim.node.get_parameter('arm.l7').value == pytest.approx(0.2)

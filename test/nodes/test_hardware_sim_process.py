@@ -12,6 +12,8 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 
+from umlm_ros.model.parameters import default_config_path
+
 COMMAND = [sys.executable, '-X', 'faulthandler', '-m', 'umlm_ros.nodes.hardware_sim', '--ros-args']
 START_TIMEOUT_S = 30.0
 EXIT_TIMEOUT_S = 15.0
@@ -54,3 +56,50 @@ def test_a_refused_parameter_makes_the_process_exit_non_zero_naming_it():
     assert result.returncode == 2, result.stderr
     assert 'parameter real_time_factor = -2.0' in result.stderr
     assert '[0, 100]' in result.stderr
+
+
+def _run_until_first_joint_states(extra_args, ros_context, namespace):
+    """Start the node with ``extra_args``, wait for joint_states, SIGINT it; return stderr."""
+    process = subprocess.Popen(
+        COMMAND + ['-r', f'__ns:={namespace}', '-p', 'real_time_factor:=1.0'] + extra_args,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    probe = rclpy.create_node('params_probe', context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    try:
+        executor.add_node(probe)
+        received = []
+        probe.create_subscription(JointState, f'{namespace}/joint_states', received.append, 10)
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while not received and process.poll() is None and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        process.send_signal(signal.SIGINT)
+        _, stderr = process.communicate(timeout=EXIT_TIMEOUT_S)
+        assert received, f'no joint_states (exit code {process.returncode}): {stderr}'
+        assert process.returncode == 0, stderr
+        return stderr
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+        executor.shutdown()
+        probe.destroy_node()
+
+
+def test_params_file_is_used_and_an_unused_override_is_one_warning(ros_context, tmp_path):
+    typo = tmp_path / 'typo.yaml'
+    typo.write_text('/**:\n  ros__parameters:\n    arm:\n      l77: 0.2\n'
+                    '    objects:\n      sphere_mass: 0.61\n')
+    stderr = _run_until_first_joint_states(
+        ['--params-file', str(default_config_path()), '--params-file', str(typo)],
+        ros_context, '/params_test')
+    warnings = [line for line in stderr.splitlines() if 'not used by any node' in line]
+    assert len(warnings) == 1, stderr
+    assert warnings[0].endswith(': arm.l77'), warnings[0]
+    assert 'Traceback' not in stderr
+
+
+def test_the_packaged_params_file_leaves_nothing_unused(ros_context):
+    stderr = _run_until_first_joint_states(
+        ['--params-file', str(default_config_path())], ros_context, '/packaged_test')
+    assert 'not used by any node' not in stderr, stderr

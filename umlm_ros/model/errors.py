@@ -13,6 +13,10 @@ class ModelError(ValueError):
     """Base class of every error the model layer raises on purpose."""
 
 
+class CommandError(ModelError):
+    """A command cannot be applied (wrong names, lengths, non-finite or senseless values)."""
+
+
 class ParameterError(ModelError):
     """A parameter is missing, of the wrong type or outside its allowed range."""
 

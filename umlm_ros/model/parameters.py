@@ -384,6 +384,51 @@ def load_parameters(
     return params.with_group(gripper_group) if gripper_group is not None else params
 
 
+GROUPS_PREFIX = "gripper_groups"
+GROUP_FIELDS: tuple[str, ...] = tuple(item.name for item in fields(GripperGroup))
+
+
+def parameter_specs(params: UMLMParameters) -> dict[str, tuple[Spec, float]]:
+    """Every numeric parameter by its dotted ROS name, with its :class:`Spec` and value.
+
+    The names are those of the params file (``arm.l7``, ``gripper_groups.B.k1``); the one
+    string parameter, ``gripper_group``, is not included. This is the schema the ROS nodes
+    declare their read-only parameters from, so a range is written once.
+    """
+    out: dict[str, tuple[Spec, float]] = {}
+    for section, cls in _SECTIONS.items():
+        values = getattr(params, section)
+        for item in fields(cls):
+            out[f"{section}.{item.name}"] = (item.metadata["spec"], getattr(values, item.name))
+    for group_name, group in params.gripper_groups.items():
+        for item in fields(GripperGroup):
+            out[f"{GROUPS_PREFIX}.{group_name}.{item.name}"] = (
+                item.metadata["spec"], getattr(group, item.name))
+    return out
+
+
+def group_spec(field_name: str) -> Spec:
+    """Return the :class:`Spec` of a gripper group's field ``field_name`` (``l16``, ``k1`` ...)."""
+    return spec_of(GripperGroup, field_name)
+
+
+def parameters_from_flat(values: Mapping[str, Any]) -> UMLMParameters:
+    """Build and validate :class:`UMLMParameters` from dotted names (``arm.l7``: 0.2, ...).
+
+    The inverse of :func:`flatten`; names are nested at their dots as a params file nests them.
+    """
+    nested: dict[str, Any] = {}
+    for name, value in values.items():
+        *path, leaf = name.split(".")
+        target = nested
+        for key in path:
+            target = target.setdefault(key, {})
+            if not isinstance(target, dict):
+                raise ParameterError(f"parameter {name!r} nests below a value")
+        target[leaf] = value
+    return parameters_from_dict(nested)
+
+
 def flatten(params: Any, prefix: str = "") -> dict[str, float | str]:
     """Flatten parameter dataclasses to ROS-style dotted names (``arm.l0``)."""
     out: dict[str, float | str] = {}

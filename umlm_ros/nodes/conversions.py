@@ -14,7 +14,6 @@ from __future__ import annotations
 import array
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -24,6 +23,7 @@ from numpy.typing import ArrayLike
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from umlm_ros.model.commands import MotorCommand
 from umlm_ros.nodes.errors import CommandError
 
 NS_PER_S = 1_000_000_000
@@ -204,24 +204,6 @@ def wrench_stamped_message(
 
 
 # ---------------------------------------------------------------------- commands
-@dataclass(frozen=True)
-class MotorCommand:
-    """One motor command; a field left None keeps its last value.
-
-    ``position`` is the target theta1 (rad), ``velocity`` the speed limit (rad/s) and
-    ``effort`` the torque limit (N*m), as carried by ``sensor_msgs/JointState``.
-    """
-
-    position: float | None = None
-    velocity: float | None = None
-    effort: float | None = None
-
-    @property
-    def empty(self) -> bool:
-        """True if the command sets no field."""
-        return self.position is None and self.velocity is None and self.effort is None
-
-
 def motor_command_from_joint_state(msg: JointState, joint_name: str = "theta1") -> MotorCommand:
     """Read a motor command: ``msg.name == [joint_name]``, each field empty or one value.
 

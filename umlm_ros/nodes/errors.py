@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from umlm_ros.model.errors import CommandError
+
+__all__ = ["CommandError", "ConfigurationError", "NodeError"]
+
 
 class NodeError(RuntimeError):
     """Base class of every error the node layer raises on purpose."""
@@ -12,7 +16,3 @@ class ConfigurationError(NodeError, ValueError):
 
     The message names the parameter and gives the allowed values.
     """
-
-
-class CommandError(NodeError, ValueError):
-    """A command message cannot be applied (wrong names, lengths, non-finite values)."""

@@ -9,3 +9,4 @@ class SimulationError(RuntimeError):
 
 class SimulationDivergedError(SimulationError):
     """The physics produced a non-finite state (NaN or inf in qpos or qvel)."""
+

@@ -230,6 +230,28 @@ class UMLMScene:
         self.data.ctrl[self._vehicle] = float(np.clip(speed, low, high))
 
     @property
+    def motor_range(self) -> tuple[float, float]:
+        """The servo's range of targets theta1 (the actuator's ctrlrange), rad."""
+        low, high = self.model.actuator_ctrlrange[self._motor]
+        return float(low), float(high)
+
+    @property
+    def motor_torque_limit(self) -> float:
+        """The torque limit in force, N*m."""
+        return float(self.model.actuator_forcerange[self._motor][1])
+
+    @property
+    def vehicle_speed_limit(self) -> float:
+        """The largest vehicle speed a command may ask for (the drive's ctrlrange), m/s."""
+        low, high = self.model.actuator_ctrlrange[self._vehicle]
+        return float(min(abs(low), abs(high)))
+
+    @property
+    def vehicle_command(self) -> float:
+        """The commanded vehicle speed, m/s."""
+        return float(self.data.ctrl[self._vehicle])
+
+    @property
     def motor_setpoint(self) -> float:
         """The servo's current set-point (rad): the target reached at the speed limit."""
         return float(self.data.ctrl[self._motor])
