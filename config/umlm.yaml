@@ -37,7 +37,7 @@
       l20: 0.025                 # assumption: 25 mm
       l23: 0.049                 # assumption: 49 mm
       l24: 0.0205                # Sec. 5: 20.5 mm
-      distal_link_angle: 1.3962634015954636  # assumption: 80 deg (gives l25 by Eq. 23)
+      distal_link_angle: 1.3962634015954636  # assumption: 80 deg (gives l25 by Eq. 26)
       alpha_max: 1.0471975511965976          # assumption: 60 deg
 
     # The paper's PSO design vector x = (l16, l21, l22, k1, k2, tau_s1, tau_s2), Table 2.
@@ -80,7 +80,7 @@
       prism_mass: 0.95           # Table 1: 0.95 kg (Sec. 6 says 0.9 kg)
       irregular_mass: 0.65       # Table 1: 0.65 kg
 
-    # Offsets of the planner's Eq. 20 (the paper gives no values).
+    # Offsets of the planner's Eqs. 27-29 (the paper gives no values).
     vehicle:
       h_base: 0.30               # assumption: joint A 300 mm above the ground (deck + base)
       x_ofs: 0.0                 # assumption: the vehicle origin lies vertically below G
