@@ -1,4 +1,4 @@
-"""Gripper kinematics: slider input, cross-section and finger loops (Eqs. 10-23).
+"""Gripper kinematics: slider input, cross-section and finger loops (Eqs. 9-26).
 
 The paper leaves this part under-determined (docs/model.md, "Errata"); what is implemented:
 
@@ -7,7 +7,7 @@ The paper leaves this part under-determined (docs/model.md, "Errata"); what is i
   (0, l10). The bell crank l12-l13 pivots on the arm at (l9, 0). Because the pivot is fixed
   on the arm while the slider moves towards it, ``l9 = l9_open - slider_travel``; so
   l8 + l6 + l9 is constant and the gripper does not move along the arm during a grasp.
-  Eq. 11 is solved as a circle intersection for theta5, theta6; h follows from Eq. 13.
+  Eq. 10 is solved as a circle intersection for theta5, theta6; h follows from Eq. 13.
 * **Cross-section** (frame O3: origin at the bell-crank pivot, x3 across the arm towards the
   right finger, y3 = y2). The bell-crank tip drives a pusher through a pin in a slot, our
   reading of the "approximated prismatic pair": the pusher follows only the y-component h of
@@ -19,12 +19,12 @@ The paper leaves this part under-determined (docs/model.md, "Errata"); what is i
   (origin at the MCP joint, axes parallel to O3, object on the +x side for the left finger); the
   right finger is its mirror image in x3 = 0. A link at angle ``a`` points along
   ``e(a) = -(cos a, sin a)`` (Sec. 4: P1 = -d1 (cos alpha1, sin alpha1)); the paper's
-  Eqs. 19-22 write the same vectors with angles larger by pi. The proximal phalanx l18 is at
+  Eqs. 20-25 write the same vectors with angles larger by pi. The proximal phalanx l18 is at
   alpha1, the middle l19 at alpha1 + alpha2, the distal l20 at alpha1 + alpha2 + alpha3; the
-  finger closes as the alphas grow. Loop 1 (Eq. 19): input link l16 at the MCP joint O (angle
+  finger closes as the alphas grow. Loop 1 (Eq. 20): input link l16 at the MCP joint O (angle
   theta9), coupler l23 to the point N of link l21, which turns about the PIP joint M. Loop 2
-  (Eq. 21): l21, coupler l24 from N to S, link l22 (R to S) rigid with the distal phalanx at the
-  fixed ``distal_link_angle`` from it (the rigid triangle l20-l22-l25 of Eq. 23).
+  (Eq. 23): l21, coupler l24 from N to S, link l22 (R to S) rigid with the distal phalanx at the
+  fixed ``distal_link_angle`` from it (the rigid triangle l20-l22-l25 of Eq. 26).
 """
 
 from __future__ import annotations
@@ -93,7 +93,7 @@ class GripperInputState:
 
 @dataclass(frozen=True)
 class GripperInputRates:
-    """Rates of the gripper input for a slider velocity: rad/s and m/s (Eqs. 12, 14)."""
+    """Rates of the gripper input for a slider velocity: rad/s and m/s (Eqs. 11, 14)."""
 
     slider_velocity: FloatArray
     omega5: FloatArray
@@ -111,7 +111,7 @@ def left_mcp_position(gripper_input: GripperInput) -> FloatArray:
 def solve_gripper_input(
     gripper_input: GripperInput, l16: ArrayLike, slider_travel: ArrayLike
 ) -> tuple[GripperInputState, FloatArray]:
-    """Solve Eqs. 11, 13 and the cross-section for slider travel(s); broadcasts l16 (m).
+    """Solve Eqs. 10, 13 and the cross-section for slider travel(s); broadcasts l16 (m).
 
     For n designs against m travels pass l16 of shape (n, 1) and travels of shape (m,).
     theta9 is unwrapped along the last axis. Returns the state and where it closes.
@@ -124,7 +124,7 @@ def solve_gripper_input(
     slider_pin = np.stack([zeros, np.full_like(l9, g.l10)], axis=-1)
     pivot = np.stack([l9, zeros], axis=-1)
     joint, ok1 = circle_intersection(slider_pin, g.l11, pivot, g.l12, BELL_CRANK_BRANCH)
-    # Eq. 11: l11 (sin theta5, -cos theta5) from the slider pin, l12 (-cos, sin) theta6.
+    # Eq. 10: l11 (sin theta5, -cos theta5) from the slider pin, l12 (-cos, sin) theta6.
     coupler = joint - slider_pin
     theta5 = np.arctan2(coupler[..., 0], -coupler[..., 1])
     rocker = joint - pivot
@@ -206,7 +206,7 @@ class GripperInputKinematics:
     def rates(self, state: GripperInputState, slider_velocity: ArrayLike) -> GripperInputRates:
         """Velocities of the input mechanism for a slider velocity (m/s).
 
-        omega5, omega6 from Eq. 12 with dl9/dt = -slider_velocity; dh/dt from Eq. 14; omega9
+        omega5, omega6 from Eq. 11 with dl9/dt = -slider_velocity; dh/dt from Eq. 14; omega9
         from differentiating |middle - drive_pin| = l15 with the MCP joint fixed.
         """
         g = self.geometry
@@ -214,7 +214,7 @@ class GripperInputKinematics:
         l9_dot = -velocity
         c5, s5 = np.cos(state.theta5), np.sin(state.theta5)
         c6, s6 = np.cos(state.theta6), np.sin(state.theta6)
-        # Eq. 12: [[l11 c5, -l12 s6], [l11 s5, -l12 c6]] [w5, w6] = [1, 0] dl9/dt
+        # Eq. 11: [[l11 c5, -l12 s6], [l11 s5, -l12 c6]] [w5, w6] = [1, 0] dl9/dt
         det = (g.l11 * c5) * (-g.l12 * c6) - (-g.l12 * s6) * (g.l11 * s5)
         omega5 = (-g.l12 * c6) * l9_dot / det
         omega6 = -(g.l11 * s5) * l9_dot / det
@@ -280,7 +280,7 @@ def solve_finger_loops(
     alpha2: ArrayLike,
     alpha3: ArrayLike,
 ) -> tuple[FingerLinkage, FloatArray]:
-    """Close both finger loops (Eqs. 19-22) in closed form; broadcasts over every argument.
+    """Close both finger loops (Eqs. 20-21, 23-24) in closed form; broadcasts over every argument.
 
     The design lengths l16, l21, l22 (m) may be arrays, e.g. shape (n, 1) for n PSO particles
     against poses alpha2, alpha3 (rad) of shape (m,). Returns the linkage (points in the
@@ -329,7 +329,7 @@ def finger_transmission_ratios(
 
 
 class FingerKinematics:
-    """Loop closure and transmission of one underactuated finger (Eqs. 19-23).
+    """Loop closure and transmission of one underactuated finger (Eqs. 20-26).
 
     Parameters
     ----------
@@ -369,7 +369,7 @@ class FingerKinematics:
 
     @property
     def l25(self) -> float:
-        """Third side l25 of the distal triangle, m (Eq. 23 solved for l25)."""
+        """Third side l25 of the distal triangle, m (Eq. 26 solved for l25)."""
         f, g = self.geometry, self.group
         return math.sqrt(
             f.l20**2 + g.l22**2 - 2.0 * f.l20 * g.l22 * math.cos(f.distal_link_angle)
@@ -397,9 +397,9 @@ class FingerKinematics:
         return linkage
 
     def loop_residuals(self, linkage: FingerLinkage) -> tuple[FloatArray, FloatArray]:
-        """Residuals of Eq. 19 (l16 + l23 = l18 + l21) and Eq. 21 (l21 + l24 = l19 + l22), m.
+        """Residuals of Eq. 20 (l16 + l23 = l18 + l21) and Eq. 23 (l21 + l24 = l19 + l22), m.
 
-        Every link vector is rebuilt from its angle, as the paper's Eqs. 20 and 22 write it.
+        Every link vector is rebuilt from its angle, as the paper's Eqs. 21 and 24 write it.
         """
         f, g = self.geometry, self.group
         p = linkage.points
@@ -421,7 +421,7 @@ class FingerKinematics:
     def transmission_ratios(self, linkage: FingerLinkage) -> tuple[FloatArray, FloatArray]:
         """Partial derivatives d psi1 / d alpha2 and d psi1 / d alpha3 (dimensionless).
 
-        From differentiating the loops (Eqs. 20, 22): with the proximal phalanx held, the
+        From differentiating the loops (Eqs. 22, 25): with the proximal phalanx held, the
         input link turns by d psi1 when the PIP and DIP joints turn by d alpha2, d alpha3.
         """
         g = self.group

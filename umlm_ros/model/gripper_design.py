@@ -172,7 +172,7 @@ def _paper_contacts(x: ArrayLike) -> FloatArray:
 
 
 def paper_objective(x: ArrayLike, problem: DesignProblem) -> FloatArray:
-    """Return the paper's Phi = |f_max - f_min| (N) at its pose, with our force model.
+    """Return the paper's Phi = |f_max - f_min| (Eqs. 38-39, N) at its pose, with our force model.
 
     Designs that do not fit the mechanism (:meth:`DesignProblem.assembles`) get
     :data:`INFEASIBLE`.

@@ -62,7 +62,7 @@ class UMLMKinematics:
         """Return d theta9 / d theta1 in topology 2 (dimensionless), by the chain rule.
 
         Eq. 4 gives omega4 per omega1, Eq. 7 the slider velocity per omega4, and the gripper
-        input's rates (Eqs. 12, 14 and the cross-section) omega9 per slider velocity.
+        input's rates (Eqs. 11, 14 and the cross-section) omega9 per slider velocity.
         """
         rates = self.arm.velocities(state.arm, 1.0, Topology.GRASPING)
         slider_velocity = self.arm.slider_velocity(state.arm.theta4, rates.omega4)

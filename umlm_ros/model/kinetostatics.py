@@ -39,6 +39,8 @@ def contact_jacobian(
 ) -> FloatArray:
     """Return J (..., 3, 3): normal contact velocities from relative phalanx rates (m/rad).
 
+    From the paper's contact points and virtual displacements (Eqs. 30-31).
+
     Parameters
     ----------
     alpha2, alpha3 : float or array, rad
@@ -70,7 +72,7 @@ def spring_torques(
 ) -> tuple[FloatArray, FloatArray]:
     """Return the spring torques (tau2, tau3) = -(k delta_alpha + tau_s), N*m.
 
-    The paper's spring law (Sec. 4) with the deflection in radians from the rest pose
+    The paper's spring law (Eq. 37) with the deflection in radians from the rest pose
     alpha = 0, where the preload tau_s holds each joint against its stop. Positive torques
     close the joint, so a resisting spring gives negative values.
     """
@@ -189,7 +191,7 @@ def corrected_closed_form(
     tau1: ArrayLike, tau2: ArrayLike, tau3: ArrayLike, alpha2: ArrayLike, alpha3: ArrayLike,
     d: ArrayLike, l18: float, l19: float,
 ) -> FloatArray:
-    """Return the Sec. 4 closed form, corrected, for torques applied directly at the joints, N.
+    """Return the closed form of Eq. 36, corrected, for torques applied directly at the joints, N.
 
     ``f3 = tau3 / d3``, ``f2 = [tau2 - tau3 (1 + l19 c3 / d3)] / d2``,
     ``f1 = [tau1 - tau2 - l18 c2 f2 - tau3 l18 c23 / d3] / d1``: the solution of

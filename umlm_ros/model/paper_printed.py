@@ -43,7 +43,7 @@ def contact_forces_as_printed(
     tau1: ArrayLike, tau2: ArrayLike, tau3: ArrayLike, alpha2: ArrayLike, alpha3: ArrayLike,
     d: ArrayLike, l18: float, l19: float,
 ) -> FloatArray:
-    """Return the paper's simplified closed form of Sec. 4 (f1, f2, f3) exactly as printed, N.
+    """Return the paper's simplified closed form, Eq. 36 (f1, f2, f3), exactly as printed, N.
 
     In the paper's sign convention (closing torques give negative forces). Its f2 and f3 are
     the negatives of :func:`umlm_ros.model.kinetostatics.corrected_closed_form`; its f1 has
@@ -67,7 +67,7 @@ def spring_torques_as_printed(
     alpha2_deg: ArrayLike, alpha3_deg: ArrayLike, k1: float, k2: float,
     tau_s1: float, tau_s2: float,
 ) -> tuple[FloatArray, FloatArray]:
-    """Return the paper's spring torques with the angles in degrees times pi / 180, N*m."""
+    """Return the paper's spring torques (Eq. 37), angles in degrees times pi / 180, N*m."""
     alpha2_deg = np.asarray(alpha2_deg, dtype=float)
     alpha3_deg = np.asarray(alpha3_deg, dtype=float)
     return (

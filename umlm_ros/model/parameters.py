@@ -78,11 +78,11 @@ class ArmGeometry:
 
 @dataclass(frozen=True)
 class GripperInput:
-    """Slider-to-gripper input mechanism (Eqs. 10-18); lengths in m, angles in rad.
+    """Slider-to-gripper input mechanism (Eqs. 9-19); lengths in m, angles in rad.
 
     The slider carries pin (0, l10) of frame O2; the bell crank l12-l13 (angle alpha between
     them) pivots on the arm at (l9, 0), with l9 = l9_open - slider_travel; coupler l11 joins
-    them (Eq. 11). The bell-crank tip drives the pusher through a pin in a slot (the paper's
+    them (Eqs. 9-10). The bell-crank tip drives the pusher through a pin in a slot (the paper's
     "approximated prismatic pair"), so the pusher rises by h (Eq. 13) and its drive pin sits at
     (0, h - l14) in frame O3. Coupler l15 joins that pin to the middle of each finger's input
     link l16, whose pivot (the MCP joint) is at (-/+ l17 cos theta10, -l17 sin theta10).
@@ -110,10 +110,10 @@ class GripperInput:
 class FingerGeometry:
     """Finger linkage of Fig. 2b / Sec. 2.5 except the PSO design variables; m, rad.
 
-    Loop 1 (Eq. 19): input link l16 at the MCP joint, coupler l23, link l21 at the PIP joint,
-    proximal phalanx l18. Loop 2 (Eq. 21): l21, coupler l24, link l22 rigid with the distal
+    Loop 1 (Eq. 20): input link l16 at the MCP joint, coupler l23, link l21 at the PIP joint,
+    proximal phalanx l18. Loop 2 (Eq. 23): l21, coupler l24, link l22 rigid with the distal
     phalanx, middle phalanx l19. The distal phalanx l20 and l22 form the rigid triangle of
-    Eq. 23 with the angle ``distal_link_angle`` between them.
+    Eq. 26 with the angle ``distal_link_angle`` between them.
     """
 
     l18: float = _param("m", 0.005, 0.2, "Sec. 5: 38.3 mm", "proximal phalanx l18")
@@ -180,9 +180,9 @@ class TestObjects:
 
 @dataclass(frozen=True)
 class VehicleMounting:
-    """Offsets of the arm on its vehicle in the planner's Eq. 20, m.
+    """Offsets of the arm on its vehicle in the planner's Eqs. 27-29, m.
 
-    Eq. 20 places the end effector at distance l8 + l6 + l9 + l_ofs from the arm pivot G,
+    Eq. 27 places the end effector at distance l8 + l6 + l9 + l_ofs from the arm pivot G,
     along the arm, with G at height h_base + l0 and at -x_veh - x_ofs horizontally in the
     object's frame O4.
     """
