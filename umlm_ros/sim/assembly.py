@@ -65,7 +65,7 @@ class Frame:
 
 
 def _bell_crank_direction(angle: float) -> FloatArray:
-    """Direction (-cos a, sin a) of O2 in which Eq. 11 writes l12 (a = theta6)."""
+    """Direction (-cos a, sin a) of O2 in which Eq. 10 writes l12 (a = theta6)."""
     return np.array([-math.cos(angle), math.sin(angle)])
 
 

@@ -82,7 +82,7 @@ class SceneOptions:
     default object's centre at the grasp centre of the pre-grasp pose (below), or no pedestal
     when ``object_pos`` is given; 0: no pedestal.
     With h_base = 0.3 m the open fingertips never come lower than about 0.12 m above the
-    ground, so objects stand on a pedestal, as on the paper's target vehicle (y_veh, Eq. 20)."""
+    ground, so objects stand on a pedestal, as on the paper's target vehicle (y_veh, Eq. 27)."""
     grasp_depth: float | None = None
     """Depth of the grasp centre below the bell-crank pivot O3 along -y3, m: where the default
     object's centre sits at the pre-grasp pose. None: the shallowest depth at which the open
@@ -407,7 +407,7 @@ def _phalanx_box(
 def _finger(
     builder: _Builder, palm: ET.Element, side: str, connects: list[tuple[str, str, str]]
 ) -> None:
-    """Both loops of one finger (Eqs. 19-23) on the palm; left and right differ by frame."""
+    """Both loops of one finger (Eqs. 20-26) on the palm; left and right differ by frame."""
     a = builder.assembly
     options = builder.options
     finger = a.fingers[side]
@@ -417,7 +417,7 @@ def _finger(
     group = a.params.group
     fg = a.params.finger
     link_mass = options.finger_link_mass
-    builder.comment(palm, f"{side} finger: input link l16 and loop-1 coupler l23 (Eq. 19)")
+    builder.comment(palm, f"{side} finger: input link l16 and loop-1 coupler l23 (Eq. 20)")
     inp = builder.body(palm, f"{side}_input_link", p["mcp"], "palm", "finger_joint")
     builder.joint(inp, f"{side}_theta9_joint", axis, a.angles["theta9"])
     builder.bar(inp, f"{side}_input_link", p["mcp"], p["K"], link_mass, "finger_bar")
@@ -458,7 +458,7 @@ def _finger(
     builder.comment(
         distal,
         f"Spring s2: k2 = {group.k2:.6g} N*m/rad, preload tau_s2 = {group.tau_s2:.6g} N*m; "
-        "l22 (R to S) is rigid with the distal phalanx (Eq. 23).",
+        "l22 (R to S) is rigid with the distal phalanx (Eq. 26).",
     )
     builder.joint(
         distal, f"{side}_alpha3_joint", axis, range=alpha_range, stiffness=_fmt(group.k2),
@@ -699,7 +699,7 @@ def _assets_and_world(
                                   "size": "3 3 0.05", "material": "grid"})
     top = support_top(builder.assembly.params, options, shape)
     if top > 0.0:
-        builder.comment(world, "Pedestal under the object (the target vehicle of Eq. 20): a post "
+        builder.comment(world, "Pedestal under the object (the target vehicle of Eq. 27): a post "
                                "50 mm square, narrower than the objects, so that the fingers "
                                "can close under them.")
         ET.SubElement(world, "geom", {
@@ -873,7 +873,7 @@ def _gripper_input(
     builder.comment(
         arm_body,
         "Bell crank l12-l13 (angle alpha) on the arm at (l9, 0) of O2; theta6 is clockwise "
-        "positive in O2 (Eq. 11 writes l12 along (-cos theta6, sin theta6)).",
+        "positive in O2 (Eq. 10 writes l12 along (-cos theta6, sin theta6)).",
     )
     bell = builder.body(arm_body, "bell_crank", pts["bell_crank_pivot"], "arm")
     builder.joint(bell, "theta6_joint", -ccw, a.angles["theta6"])

@@ -70,7 +70,7 @@ def _print_assumptions(kin: UMLMKinematics) -> None:
             continue
         shown = f"{math.degrees(value):.2f} deg" if spec.unit == "rad" else f"{value * 1e3:.1f} mm"
         print(f"  {name:34s} {shown:>12s}  {spec.description}")
-    print(f"  {'finger.l25 (Eq. 23, derived)':34s} {kin.finger.l25 * 1e3:9.1f} mm")
+    print(f"  {'finger.l25 (Eq. 26, derived)':34s} {kin.finger.l25 * 1e3:9.1f} mm")
 
 
 def _print_table(kin: UMLMKinematics, sweep: CycleSweep, rows: int) -> None:
