@@ -1,4 +1,4 @@
-"""Gripper input (Eqs. 10-18) and finger loops (Eqs. 19-23): closure, rates, errors."""
+"""Gripper input (Eqs. 9-19) and finger loops (Eqs. 20-26): closure, rates, errors."""
 
 import math
 from dataclasses import replace
@@ -45,25 +45,25 @@ def _relative_error(actual, expected):
 
 # --------------------------------------------------------------------------- gripper input
 def _input_residuals(gripper_input, state):
-    """Eq. 11 and Eq. 17 (pusher form) rebuilt from the solved angles, m."""
+    """Eq. 10 and Eq. 17 (pusher form) rebuilt from the solved angles, m."""
     g = gripper_input.geometry
-    eq11_x = g.l11 * np.cos(state.theta5 - math.pi / 2) - state.l9 - g.l12 * np.cos(
+    eq10_x = g.l11 * np.cos(state.theta5 - math.pi / 2) - state.l9 - g.l12 * np.cos(
         math.pi - state.theta6
     )
-    eq11_y = g.l10 + g.l11 * np.sin(state.theta5 - math.pi / 2) - g.l12 * np.sin(
+    eq10_y = g.l10 + g.l11 * np.sin(state.theta5 - math.pi / 2) - g.l12 * np.sin(
         math.pi - state.theta6
     )
     # pin + l15 (-sin t8, -cos t8) - (l16 / 2) e(t9) = MCP
     l15 = g.l15 * np.stack([-np.sin(state.theta8), -np.cos(state.theta8)], axis=-1)
     half = 0.5 * gripper_input.group.l16 * link_direction(state.theta9)
     eq17 = state.drive_pin + l15 - half - gripper_input.left_mcp
-    return np.stack([eq11_x, eq11_y], axis=-1), eq17
+    return np.stack([eq10_x, eq10_y], axis=-1), eq17
 
 
 def test_gripper_input_closes_over_the_stroke(gripper_input):
     state = gripper_input.solve(np.linspace(0.0, gripper_input.slider_stroke, 5001))
-    eq11, eq17 = _input_residuals(gripper_input, state)
-    assert np.max(np.abs(eq11)) <= 1e-9
+    eq10, eq17 = _input_residuals(gripper_input, state)
+    assert np.max(np.abs(eq10)) <= 1e-9
     assert np.max(np.abs(eq17)) <= 1e-9
     assert state.h == pytest.approx(
         gripper_input.geometry.l13 * np.sin(math.pi - state.theta6 - gripper_input.geometry.alpha)
@@ -133,7 +133,7 @@ def test_link_lengths_are_kept(finger):
         np.testing.assert_allclose(np.linalg.norm(p[a] - p[b], axis=-1), length, atol=1e-12)
 
 
-def test_distal_triangle_obeys_eq_23(finger):
+def test_distal_triangle_obeys_eq_26(finger):
     f, g = finger.geometry, finger.group
     cosine = (f.l20**2 + g.l22**2 - finger.l25**2) / (2 * f.l20 * g.l22)
     assert cosine == pytest.approx(math.cos(f.distal_link_angle))
