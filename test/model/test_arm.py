@@ -9,6 +9,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from umlm_ros.model import ArmKinematics, KinematicsError, OutOfReachError, Topology
+from umlm_ros.model.arm import SERVO_END_MARGIN, SERVO_MAX_LEVER
 from umlm_ros.model.planar import cross
 
 STEP = 1e-6  # rad (or s) for central differences
@@ -241,6 +242,86 @@ def test_lifting_interval_ends_at_the_rocker_extreme_and_the_dead_point(arm):
     rocker = points["C"][1] - points["G"][1]
     sine = cross(coupler, rocker) / np.linalg.norm(coupler) / np.linalg.norm(rocker)
     assert abs(float(sine)) < 1e-4
+
+
+# --------------------------------------------------------------------------- servo range
+def _lever(arm, theta1, theta4):
+    """|d theta0 / d theta1| of topology 1 from Eq. 3, independent of servo_range's code."""
+    pose = arm.solve_lifting(theta1, theta4)
+    return np.abs(arm.velocities(pose, 1.0, Topology.LIFTING).omega0)
+
+
+def _stops(params):
+    return (params.arm.theta4_left_stop, params.arm.theta4_right_stop)
+
+
+def test_servo_range_lies_inside_both_lifting_intervals_by_the_margin(arm, params):
+    low, high = arm.servo_range()
+    for theta4 in _stops(params):
+        interval_low, interval_high = arm.lifting_interval(theta4)
+        assert low - interval_low >= SERVO_END_MARGIN - 1e-12
+        assert interval_high - high >= SERVO_END_MARGIN - 1e-12
+        # Every commandable theta1 solves at both stops: nothing the servo accepts raises.
+        pose = arm.solve_lifting(np.linspace(low, high, 2001), theta4)
+        assert np.all(np.isfinite(pose.theta0))
+
+
+def test_servo_range_ends_at_the_lever_cap_before_the_dead_point(arm, params):
+    """docs/model.md: the high end is where |d theta0/d theta1| rises to 0.5 (1.608 deg short
+    of the dead point); the low end is the rocker extreme plus 1 deg."""
+    low, high = arm.servo_range()
+    left = params.arm.theta4_left_stop
+    interval_low, dead_point = arm.lifting_interval(left)
+    assert float(_lever(arm, high, left)) == pytest.approx(SERVO_MAX_LEVER, abs=1e-9)
+    # Between the end and the dead point the motor's lever is worse than the cap: the range
+    # is as long as the criterion allows.
+    assert np.all(_lever(arm, np.linspace(high, dead_point, 1001)[1:-1], left) > SERVO_MAX_LEVER)
+    assert low == pytest.approx(interval_low + SERVO_END_MARGIN, abs=1e-12)
+    assert float(_lever(arm, low, left)) < 0.02  # rocker extreme: torque to spare
+    assert math.degrees(low) == pytest.approx(56.908, abs=5e-4)
+    assert math.degrees(high) == pytest.approx(275.079, abs=5e-4)
+    assert math.degrees(dead_point - high) == pytest.approx(1.608, abs=5e-4)
+    ends = arm.solve_lifting(np.array([low, high]), left)
+    assert np.degrees(ends.theta0) == pytest.approx([85.920, 39.820], abs=5e-4)
+    points = arm.points(ends)
+    coupler, rocker = points["B"][1] - points["C"][1], points["G"][1] - points["C"][1]
+    transmission = math.acos(float(np.dot(coupler, rocker))
+                             / float(np.linalg.norm(coupler) * np.linalg.norm(rocker)))
+    assert math.degrees(transmission) == pytest.approx(173.0, abs=0.05)
+
+
+def test_no_commandable_pose_needs_more_than_the_lever_cap(arm, params):
+    """The lift's own hump (0.429 at 109.5 deg) stays under the cap: it cuts only at the end."""
+    low, high = arm.servo_range()
+    theta1 = np.linspace(low, high, 20001)
+    for theta4 in _stops(params):
+        assert np.max(_lever(arm, theta1, theta4)) <= SERVO_MAX_LEVER + 1e-9
+    hump = _lever(arm, theta1[theta1 < 3.0], params.arm.theta4_left_stop)
+    assert float(np.max(hump)) == pytest.approx(0.429, abs=5e-4)
+    assert math.degrees(float(theta1[np.argmax(hump)])) == pytest.approx(109.5, abs=0.05)
+
+
+@pytest.mark.parametrize("theta1_deg", [60.0, 65.0, 96.0, 110.0, 153.8])
+def test_servo_range_holds_the_loading_cycle_poses(arm, theta1_deg):
+    """Home, the lift targets and the grasp poses (sphere 153.8 deg, cylinder 110 deg)."""
+    low, high = arm.servo_range()
+    assert low < math.radians(theta1_deg) < high
+
+
+@settings(deadline=None)
+@given(l7=st.floats(0.17, 0.26), l8=st.floats(0.15, 0.25))
+def test_property_servo_range_criteria_hold_for_other_geometries(params, l7, l8):
+    try:
+        arm = ArmKinematics(replace(params.arm, l7=l7, l8=l8))
+        low, high = arm.servo_range()
+    except KinematicsError:
+        return  # refused with a message, as it should be
+    assert low < high
+    for theta4 in _stops(params):
+        interval_low, interval_high = arm.lifting_interval(theta4)
+        assert low - interval_low >= SERVO_END_MARGIN - 1e-12
+        assert interval_high - high >= SERVO_END_MARGIN - 1e-12
+        assert np.all(_lever(arm, np.array([low, high]), theta4) <= SERVO_MAX_LEVER + 1e-9)
 
 
 # --------------------------------------------------------------------------- errors

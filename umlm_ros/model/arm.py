@@ -28,6 +28,7 @@ from enum import IntEnum
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.optimize import brentq
 
 from umlm_ros.model.errors import KinematicsError, OutOfReachError
 from umlm_ros.model.parameters import ArmGeometry
@@ -42,6 +43,13 @@ LIFTING_BRANCH = -1
 GRASPING_BRANCH = -1
 # The slider-crank (Eq. 6) works on the branch with the crank end below the slider line.
 SLIDER_BRANCH = 1
+
+SERVO_MAX_LEVER = 0.5
+"""Largest |d theta0 / d theta1| (motor torque per N*m at the arm pivot) at an end of the
+servo range (:meth:`ArmKinematics.servo_range`)."""
+SERVO_END_MARGIN = math.radians(1.0)
+"""Least distance (rad of theta1) between an end of the servo range and an end of a lifting
+interval (:meth:`ArmKinematics.servo_range`)."""
 
 
 class Topology(IntEnum):
@@ -130,6 +138,7 @@ class ArmKinematics:
                 f"got a stroke of {self.slider_stroke * 1e3:.3f} mm"
             )
         self._lifting_interval_cache: dict[float, tuple[float, float]] = {}
+        self._servo_range: tuple[float, float] | None = None
         self.lifting_interval()  # raises if topology 1 cannot be assembled
 
     # ------------------------------------------------------------------ slider (Eqs. 6-8)
@@ -312,6 +321,96 @@ class ArmKinematics:
         theta1 = self._wrap_checked(theta1, interval, context)
         pose, _ = self._lifting_raw(theta1, theta4)
         return self._checked(pose, interval, context)
+
+    def servo_range(self) -> tuple[float, float]:
+        """Return the theta1 interval (rad) the motor may be commanded to, in both topologies.
+
+        It lies inside the lifting interval at both slider stops and ends before any pose the
+        motor cannot leave. The motor's lever on the arm is the velocity ratio
+        ``r = |d theta0 / d theta1|`` of topology 1 (Eq. 3 with omega1 = 1); by virtual work
+        it is also the motor torque needed per N*m of load at the arm pivot G (gravity and
+        the pivot's friction). Two criteria give the ends:
+
+        1. **Torque** (an end at a dead point of the crank, where coupler and rocker align
+           and r grows without bound: the high end at the left stop, 276.686 deg). The range
+           ends where r falls to :data:`SERVO_MAX_LEVER` = 0.5: the motor needs at most
+           0.5 N*m per N*m at G to lift the arm out. That is 275.079 deg, 1.608 deg
+           (0.0281 rad) before the dead point, with the transmission angle (coupler to
+           rocker) 173.0 deg. In the simulator (60 N*m motor, 55 N*m dry friction at G) the
+           arm jammed at 4.821 rad (r = 1.08, 276.2 deg): lifting it out needed about
+           82 N*m. At r = 0.5 it needs about 38 N*m, under two thirds of the motor's peak
+           (docs/simulation.md, "The servo range"). The lift never needs r above 0.429,
+           its hump at 109.5 deg, so the cap cuts only next to the dead point.
+        2. **Margin** (every end): each end stays :data:`SERVO_END_MARGIN` = 1 deg inside
+           both lifting intervals. At a rocker extreme (crank and coupler aligned: the low
+           ends, and the high end at the right stop) r falls to 0. The motor can always
+           leave such a pose, but past it theta2 leaves (0, pi), and with it the model's
+           branch. theta0 hardly moves there (0.005 deg over the last degree at the low end),
+           so the margin costs no reach.
+
+        With the configured geometry the range is [56.908, 275.079] deg (0.993239 to
+        4.801031 rad). At the left stop theta0 runs from 85.920 to 39.820 deg.
+
+        Returns
+        -------
+        low, high : float, rad
+            The ends of the range; ``low < high``, both in the lifting intervals' 2 pi window.
+
+        Raises
+        ------
+        KinematicsError
+            If no theta1 meets both criteria at both stops.
+        """
+        if self._servo_range is None:
+            g = self.geometry
+            ranges = [self._servo_interval(stop)
+                      for stop in (g.theta4_left_stop, g.theta4_right_stop)]
+            low = max(start for start, _ in ranges)
+            high = min(stop for _, stop in ranges)
+            if not low < high:
+                raise KinematicsError(
+                    "the servo ranges at the two slider stops do not overlap: "
+                    + ", ".join(f"[{math.degrees(a):.3f}, {math.degrees(b):.3f}] deg"
+                                for a, b in ranges)
+                )
+            self._servo_range = (low, high)
+        return self._servo_range
+
+    def _lifting_lever(self, theta1: ArrayLike, theta4: float) -> FloatArray:
+        """|d theta0 / d theta1| of topology 1 at fixed theta4 (Eq. 3 with omega1 = 1)."""
+        pose = self.solve_lifting(theta1, theta4)
+        return np.abs(self.velocities(pose, 1.0, Topology.LIFTING).omega0)
+
+    def _servo_interval(self, theta4: float) -> tuple[float, float]:
+        """Return the servo range at one slider stop (criteria in :meth:`servo_range`), rad.
+
+        Each end moves in by the margin and, where the lever exceeds the cap all the way
+        to the end (a dead point), further in to where it falls to the cap.
+        """
+        low, high = self.lifting_interval(theta4)
+        start, stop = float(low) + SERVO_END_MARGIN, float(high) - SERVO_END_MARGIN
+        if not start < stop:
+            raise KinematicsError(
+                f"the lifting interval of topology 1 at theta4 = {math.degrees(theta4):.3f} "
+                f"deg is shorter than twice the servo's end margin"
+            )
+        grid = np.linspace(start, stop, 4001)
+        within = self._lifting_lever(grid, theta4) <= SERVO_MAX_LEVER
+        if not np.any(within):
+            raise KinematicsError(
+                f"|d theta0 / d theta1| exceeds the servo's cap {SERVO_MAX_LEVER} everywhere "
+                f"in topology 1 at theta4 = {math.degrees(theta4):.3f} deg"
+            )
+
+        def excess(t: float) -> float:
+            return float(self._lifting_lever(t, theta4)) - SERVO_MAX_LEVER
+
+        first, last = int(np.argmax(within)), int(within.size - 1 - np.argmax(within[::-1]))
+        if first > 0:  # over the cap from the low end up to grid[first]
+            start = float(brentq(excess, grid[first - 1], grid[first], xtol=1e-12))
+        if last < within.size - 1:
+            stop = float(brentq(excess, grid[last], grid[last + 1], xtol=1e-12))
+        return start, stop
 
     # ------------------------------------------------------------------ topology 2
     def _grasping_raw(self, theta1: FloatArray, theta0: float) -> tuple[ArmPose, FloatArray]:
