@@ -598,7 +598,8 @@ def build_mjcf(
     Raises
     ------
     ValueError
-        For an unknown option or a bad value; ``OutOfReachError`` if ``theta1_home`` is
+        For an unknown option or a bad value, or a ``theta1_home`` outside the servo range
+        (:meth:`ArmKinematics.servo_range`); ``OutOfReachError`` if ``theta1_home`` is
         outside topology 1's reachable interval.
     """
     params = load_parameters() if params is None else params
@@ -606,6 +607,13 @@ def build_mjcf(
     if options.grasp_depth is None and options.object_pos is None:
         options = replace(options, grasp_depth=clear_grasp_depth(params, options))
     assembly = assemble(params, options.theta1_home, options.vehicle_x)
+    servo_low, servo_high = assembly.kinematics.arm.servo_range()
+    if not servo_low <= options.theta1_home <= servo_high:
+        raise ValueError(
+            f"theta1_home = {math.degrees(options.theta1_home):.3f} deg is outside the servo "
+            f"range [{math.degrees(servo_low):.3f}, {math.degrees(servo_high):.3f}] deg "
+            "(ArmKinematics.servo_range): the servo could not hold the initial pose"
+        )
     friction = params.dynamics.static_friction if options.friction is None else options.friction
     builder = _Builder(assembly, options)
     shape = object_shape(
@@ -1002,13 +1010,7 @@ def _actuators_sensors_keyframe(builder: _Builder, root: ET.Element) -> None:
     """Add the motor servo, the vehicle drive, the sensors and the home keyframe."""
     a = builder.assembly
     options = builder.options
-    arm = a.params.arm
-    kin = a.kinematics
-    lows, highs = zip(
-        kin.arm.lifting_interval(arm.theta4_left_stop),
-        kin.arm.lifting_interval(arm.theta4_right_stop), strict=True,
-    )
-    ctrl_low, ctrl_high = min(lows), max(highs)
+    ctrl_low, ctrl_high = a.kinematics.arm.servo_range()
     actuator = ET.SubElement(root, "actuator")
     builder.comment(
         actuator,
@@ -1016,7 +1018,11 @@ def _actuators_sensors_keyframe(builder: _Builder, root: ET.Element) -> None:
         f"{options.motor_kv:.6g} N*m*s/rad) limited to +-{options.motor_torque_limit:.6g} N*m "
         "(a 120 W DC motor through a gearbox); the speed limit "
         f"({options.motor_speed_limit:.6g} rad/s) is applied to the set-point by "
-        "umlm_ros.sim.scene. ctrl is the target theta1 in rad, within topology 1's reach.",
+        "umlm_ros.sim.scene. ctrl is the target theta1 in rad. ctrlrange is the servo range "
+        f"ArmKinematics.servo_range() ({math.degrees(ctrl_low):.3f} to "
+        f"{math.degrees(ctrl_high):.3f} deg), inside topology 1's reach at both slider stops "
+        "and short of the crank's dead point: a target at the dead point itself let the arm "
+        "jam there, with more torque needed to lift it out than the motor has.",
     )
     ET.SubElement(actuator, "position", {
         "name": MOTOR_ACTUATOR, "joint": "theta1_joint", "kp": _fmt(options.motor_kp),

@@ -198,7 +198,8 @@ class UMLMScene:
         Parameters
         ----------
         position : float, rad, optional
-            Target theta1, clipped to the actuator's ctrlrange.
+            Target theta1, clipped to the actuator's ctrlrange (the servo range,
+            :meth:`umlm_ros.model.ArmKinematics.servo_range`).
         velocity : float, rad/s, optional
             Speed limit of the set-point, clipped to (0, peak speed].
         effort : float, N*m, optional
