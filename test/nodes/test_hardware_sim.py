@@ -240,6 +240,20 @@ def test_limits_beyond_the_motor_are_clamped_and_applied(make_sim):
     assert sim.node.motor_target == sim.node.limits.position_high
 
 
+def test_the_arm_comes_back_from_a_target_beyond_the_servo_range(make_sim):
+    """Issue 8: position 100 used to reach the crank's dead point and jam the arm there."""
+    sim = make_sim(real_time_factor=0.0)
+    high = sim.node.limits.position_high
+    sim.publish(JointState, '/umlm/motor_command',
+                motor_command_message(MotorCommand(position=100.0)))
+    latest_joints(sim, lambda joints, msg: joints['theta1'][0] > high - 0.02, timeout=30.0)
+    sim.publish(JointState, '/umlm/motor_command',
+                motor_command_message(MotorCommand(position=HOME_THETA1)))
+    joints, _ = latest_joints(
+        sim, lambda joints, msg: abs(joints['theta1'][0] - HOME_THETA1) < 0.01, timeout=30.0)
+    assert abs(joints['theta1'][2]) < 0.9 * sim.node.limits.peak_torque
+
+
 def test_check_motor_command_clamps_to_the_motor_and_refuses_what_makes_no_sense():
     limits = MotorLimits(position_low=1.0, position_high=4.0, peak_torque=40.0,
                          peak_speed=3.0, vehicle_speed=1.0)
