@@ -24,6 +24,8 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- the phase machine (umlm_ros/model/phases.py): Debian/Ubuntu package python3-transitions -->
+  <exec_depend>python3-transitions</exec_depend>
 
   <!--
     mujoco and rosbags are run-time dependencies (the sim/ layer and bag recording) but are

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import mujoco
 
 from umlm_ros.model import UMLMKinematics, load_parameters
+from umlm_ros.model.phases import Phase
 from umlm_ros.sim.mjcf import SceneOptions
 from umlm_ros.sim.scene import UMLMScene
 
@@ -46,15 +47,15 @@ TARGET_RATIO = 0.7
 
 
 @dataclass(frozen=True)
-class Phase:
-    """One scripted motor command and how long (s of sim time) it is held."""
+class ScriptedCommand:
+    """One phase's scripted motor command and how long (s of sim time) it is held."""
 
-    name: str
+    name: Phase
     theta1: float  # rad
     duration: float  # s
 
 
-def loading_cycle(speed: float, hold: float) -> list[Phase]:
+def loading_cycle(speed: float, hold: float) -> list[ScriptedCommand]:
     """Descend, grasp (down to the grasping interval's lower end), lift; at ``speed`` rad/s."""
     kinematics = UMLMKinematics(load_parameters())
     pregrasp = math.radians(THETA1_PREGRASP_DEG)
@@ -63,13 +64,13 @@ def loading_cycle(speed: float, hold: float) -> list[Phase]:
     lift = math.radians(THETA1_LIFT_DEG)
     home = math.radians(THETA1_HOME_DEG)
     return [
-        Phase("descend", pregrasp, (pregrasp - home) / speed + hold),
-        Phase("grasp", lock, (pregrasp - lock) / speed + hold),
-        Phase("lift", lift, (lock - lift) / speed + hold),
+        ScriptedCommand(Phase.DESCEND, pregrasp, (pregrasp - home) / speed + hold),
+        ScriptedCommand(Phase.GRASP, lock, (pregrasp - lock) / speed + hold),
+        ScriptedCommand(Phase.LIFT, lift, (lock - lift) / speed + hold),
     ]
 
 
-def bare(cycle: list[Phase], speed: float, timestep: float, steps: int,
+def bare(cycle: list[ScriptedCommand], speed: float, timestep: float, steps: int,
          raw: bool = False) -> tuple[float, dict[str, tuple[float, float]]]:
     """Run the cycle without ROS; return the wall time (s) and the pose after each phase.
 
@@ -101,7 +102,7 @@ def _best_bare(cycle, speed, timestep, steps, repeats, raw=False):
     return min(run[0] for run in runs), runs[0][1]
 
 
-def node_run(cycle: list[Phase], speed: float, timestep: float, publish_rate: float,
+def node_run(cycle: list[ScriptedCommand], speed: float, timestep: float, publish_rate: float,
              timeout: float, listen_joint_states: bool, repeats: int) -> dict[str, object]:
     """Run the cycle through the node in its own process; return the measurements.
 

@@ -1,6 +1,7 @@
 """Keep the layers honest (house style): the model is pure maths, the simulator has no ROS.
 
-- ``umlm_ros/model/``: stdlib, numpy, scipy, yaml and ``umlm_ros.model`` only.
+- ``umlm_ros/model/``: stdlib, numpy, scipy, yaml, transitions (the phase machine's library) and
+  ``umlm_ros.model`` only.
 - ``umlm_ros/sim/``: no rclpy and no ROS interface packages (``*_msgs``, ``*_srvs``, ...).
 - ``umlm_ros/nodes/`` and the rest may import anything.
 """
@@ -13,7 +14,7 @@ import pytest
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1] / 'umlm_ros'
 
-MODEL_ALLOWED_THIRD_PARTY = {'numpy', 'scipy', 'yaml'}
+MODEL_ALLOWED_THIRD_PARTY = {'numpy', 'scipy', 'yaml', 'transitions'}
 ROS_INTERFACE_SUFFIXES = ('_msgs', '_srvs', '_interfaces')
 
 
@@ -54,7 +55,8 @@ def model_violation(name):
         return None
     if name == 'umlm_ros.model' or name.startswith('umlm_ros.model.'):
         return None
-    return 'model/ may import only the stdlib, numpy, scipy, yaml and umlm_ros.model'
+    return ('model/ may import only the stdlib, numpy, scipy, yaml, transitions and '
+            'umlm_ros.model')
 
 
 def sim_violation(name):
@@ -87,7 +89,7 @@ def violations(layer, rule):
     return found
 
 
-def test_model_layer_imports_only_numpy_scipy_yaml_and_stdlib():
+def test_model_layer_imports_only_its_allowed_libraries():
     modules = layer_modules('model')
     assert modules, f'no model modules found under {PACKAGE_DIR / "model"}: scan is broken'
     found = violations('model', model_violation)

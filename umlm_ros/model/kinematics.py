@@ -17,6 +17,7 @@ from umlm_ros.model.arm import ArmKinematics, ArmPose, Topology
 from umlm_ros.model.errors import KinematicsError
 from umlm_ros.model.gripper import FingerKinematics, GripperInputKinematics, GripperInputState
 from umlm_ros.model.parameters import UMLMParameters
+from umlm_ros.model.phases import Phase
 from umlm_ros.model.planar import FloatArray
 
 
@@ -73,8 +74,9 @@ class UMLMKinematics:
 class CycleSweep:
     """Angle curves of one loading cycle at constant motor speed (Fig. 3b), SI units.
 
-    ``phase`` holds 0 (descend, topology 1), 1 (grasp, topology 2), 2 (lift, topology 1 with
-    the slider locked at its right stop) for every sample.
+    ``phase`` holds, for every sample, the index into :attr:`PHASE_NAMES` of its phase: 0
+    (DESCEND, topology 1), 1 (GRASP, topology 2), 2 (LIFT, topology 1 with the slider locked at
+    its right stop).
     """
 
     time: FloatArray
@@ -85,7 +87,7 @@ class CycleSweep:
     slider_travel: FloatArray
     alpha1_free: FloatArray
 
-    PHASE_NAMES = ("descend", "grasp", "lift")
+    PHASE_NAMES = (Phase.DESCEND, Phase.GRASP, Phase.LIFT)
 
 
 def loading_cycle_sweep(

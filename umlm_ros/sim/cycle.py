@@ -1,7 +1,12 @@
-"""A loading cycle driven by motor position commands only: descend, close, lift, hold.
+"""Loading cycles in the simulator without ROS.
 
-The motor is commanded exactly as a user would command it: a target angle, a speed and a
-torque limit. Nothing here switches the topology; which part of the mechanism moves (the arm or
+- :func:`run_phase_cycle`: the whole cycle as the ``phase_manager`` node runs it, by the phase
+  machine (:mod:`umlm_ros.model.phases`) on the scene's measurements.
+- :func:`run_loading_cycle`: a cycle driven by motor position commands only: descend, close,
+  lift, hold.
+
+In both the motor is commanded exactly as a user would command it: a target angle, a speed and
+a torque limit. Nothing here switches the topology; which part of the mechanism moves (the arm or
 the slider) is decided by the physics of the scene, and the phase of each sample is read back
 from what moved.
 """
@@ -14,9 +19,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from umlm_ros.model.phases import CyclePlan, Measurement, Phase, PhaseMachine, Step
 from umlm_ros.sim.scene import UMLMScene
 
-PHASES = ("descend", "grasp", "lift", "hold")
+PHASES = (Phase.DESCEND, Phase.GRASP, Phase.LIFT, Phase.HOLD)
 
 
 @dataclass(frozen=True)
@@ -48,7 +54,7 @@ class CycleRecord:
     """
 
     time: list[float] = field(default_factory=list)
-    phase: list[str] = field(default_factory=list)
+    phase: list[Phase] = field(default_factory=list)
     joints: list[dict[str, float]] = field(default_factory=list)
     object_position: list[np.ndarray] = field(default_factory=list)
     object_in_palm: list[np.ndarray] = field(default_factory=list)
@@ -56,11 +62,11 @@ class CycleRecord:
     loop_error: list[float] = field(default_factory=list)
     object_radius: float = 0.0
 
-    def of(self, phase: str) -> list[int]:
+    def of(self, phase: Phase) -> list[int]:
         """Return the sample indices of one phase."""
         return [i for i, name in enumerate(self.phase) if name == phase]
 
-    def slip(self, phase: str = "hold") -> float:
+    def slip(self, phase: Phase = Phase.HOLD) -> float:
         """Largest motion of any point of the object in the palm over ``phase``, m.
 
         Measured from the phase's first sample: the bound |delta centre| + 2 sin(angle / 2) *
@@ -81,7 +87,7 @@ class CycleRecord:
         return worst
 
 
-def _sample(scene: UMLMScene, record: CycleRecord, phase: str) -> None:
+def _sample(scene: UMLMScene, record: CycleRecord, phase: Phase) -> None:
     data = scene.data
     obj = data.body("object")
     palm = data.body("palm")
@@ -104,14 +110,14 @@ def _object_radius(scene: UMLMScene) -> float:
 def run_loading_cycle(
     scene: UMLMScene,
     commands: CycleCommands | None = None,
-    on_sample: Callable[[UMLMScene, str], None] | None = None,
+    on_sample: Callable[[UMLMScene, Phase], None] | None = None,
 ) -> CycleRecord:
     """Run descend -> close -> lift -> hold on ``scene`` and record it.
 
     Descend: theta1 to ``theta1_pregrasp``. Close and lift are ONE command, theta1 towards
     ``theta1_lift`` at ``close_speed``: the slider travels first and the arm lifts once it has
-    locked, as the physics decides. The recorded phase of a sample of that command is ``grasp``
-    until theta0 has risen by 1 deg, then ``lift``. Hold: the same target for ``hold_time``.
+    locked, as the physics decides. The recorded phase of a sample of that command is GRASP
+    until theta0 has risen by 1 deg, then LIFT. Hold: the same target for ``hold_time``.
     """
     commands = commands or CycleCommands()
     theta1_pregrasp = (scene.grasp_pose.theta1_pregrasp if commands.theta1_pregrasp is None
@@ -121,7 +127,7 @@ def run_loading_cycle(
     record = CycleRecord(object_radius=_object_radius(scene))
     steps = max(1, round(commands.sample_period / scene.timestep))
 
-    def run(duration: float, phase_of: Callable[[], str]) -> None:
+    def run(duration: float, phase_of: Callable[[], Phase]) -> None:
         end = scene.time + duration
         while scene.time < end - 1e-12:
             scene.step(steps)
@@ -135,15 +141,90 @@ def run_loading_cycle(
                                 else commands.torque_limit))
     start = scene.joint_positions()["theta1"]
     run(abs(theta1_pregrasp - start) / commands.descend_speed + commands.settle_time,
-        lambda: "descend")
+        lambda: Phase.DESCEND)
     theta0_pregrasp = scene.joint_positions()["theta0"]
     scene.command_motor(position=theta1_lift, velocity=commands.close_speed)
 
-    def grasp_or_lift() -> str:
+    def grasp_or_lift() -> Phase:
         rise = scene.joint_positions()["theta0"] - theta0_pregrasp
-        return "lift" if rise > math.radians(1.0) else "grasp"
+        return Phase.LIFT if rise > math.radians(1.0) else Phase.GRASP
 
     run(abs(theta1_lift - theta1_pregrasp) / commands.close_speed
         + commands.settle_time, grasp_or_lift)
-    run(commands.hold_time, lambda: "hold")
+    run(commands.hold_time, lambda: Phase.HOLD)
     return record
+
+
+def measure(scene: UMLMScene, grasp_force: float | None = None) -> Measurement:
+    """Return the phase machine's :class:`~umlm_ros.model.phases.Measurement` of ``scene`` now."""
+    q, v = scene.joint_positions(), scene.joint_velocities()
+    return Measurement(
+        time=scene.time, theta1=q["theta1"], theta0=q["theta0"], slider_travel=q["slider"],
+        vehicle_x=q["vehicle_x"], theta1_velocity=v["theta1"], slider_velocity=v["slider"],
+        vehicle_velocity=v["vehicle_x"], grasp_force=grasp_force,
+    )
+
+
+@dataclass
+class PhaseCycle:
+    """A loading cycle run by the phase machine: every transition and the samples (SI)."""
+
+    transitions: list[tuple[float, Phase, str]] = field(default_factory=list)
+    record: CycleRecord = field(default_factory=CycleRecord)
+
+    @property
+    def phases(self) -> list[Phase]:
+        """The phases entered, in order."""
+        return [phase for _, phase, _ in self.transitions]
+
+
+def apply_step(scene: UMLMScene, step: Step) -> None:
+    """Send a :class:`~umlm_ros.model.phases.Step`'s commands to the scene."""
+    if step.motor is not None:
+        scene.command_motor(position=step.motor.position, velocity=step.motor.velocity,
+                            effort=step.motor.effort)
+    if step.vehicle_speed is not None:
+        scene.command_vehicle(step.vehicle_speed)
+
+
+def run_phase_cycle(
+    scene: UMLMScene,
+    machine: PhaseMachine,
+    plan: CyclePlan,
+    *,
+    hold_time: float = 2.0,
+    release: bool = True,
+    period: float = 0.01,
+    max_time: float = 120.0,
+    grasp_force: Callable[[UMLMScene], float | None] | None = None,
+) -> PhaseCycle:
+    """Run a whole cycle with ``machine`` on ``scene``, without ROS, sampling every ``period``.
+
+    Start with ``plan``, go to HOLD, hold ``hold_time``, then (``release``) release and retract
+    to IDLE. Stops early in FAULT, and after ``max_time`` s of simulation time.
+    ``grasp_force(scene)`` stands for the force estimator (N, or None: no estimate).
+    """
+    cycle = PhaseCycle(record=CycleRecord(object_radius=_object_radius(scene)))
+    steps = max(1, round(period / scene.timestep))
+
+    def take(step: Step) -> None:
+        for phase, reason in zip(step.entered, step.reasons, strict=True):
+            cycle.transitions.append((scene.time, phase, reason))
+        apply_step(scene, step)
+
+    def run_until(done: Callable[[], bool]) -> None:
+        while not done() and machine.phase is not Phase.FAULT and scene.time < max_time:
+            scene.step(steps)
+            force = None if grasp_force is None else grasp_force(scene)
+            take(machine.update(measure(scene, force)))
+            _sample(scene, cycle.record, machine.phase)
+
+    take(machine.start(plan, measure(scene)))
+    run_until(lambda: machine.phase is Phase.HOLD)
+    if machine.phase is Phase.HOLD:
+        held_from = scene.time
+        run_until(lambda: scene.time >= held_from + hold_time - 1e-12)
+        if release:
+            take(machine.release(measure(scene)))
+            run_until(lambda: machine.phase is Phase.IDLE)
+    return cycle

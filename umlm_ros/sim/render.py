@@ -22,6 +22,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from umlm_ros.model import ModelError, load_parameters  # noqa: E402
+from umlm_ros.model.phases import Phase  # noqa: E402
 from umlm_ros.sim.cycle import CycleCommands, run_loading_cycle  # noqa: E402
 from umlm_ros.sim.objects import OBJECT_NAMES  # noqa: E402
 from umlm_ros.sim.scene import UMLMScene  # noqa: E402
@@ -63,7 +64,7 @@ def render_cycle(
     captions: list[str] = []
     renderer = mujoco.Renderer(scene.model, height, width)
     stroke = float(scene.model.jnt_range[scene.model.joint("slider_joint").id][1])
-    state = {"phase": "descend", "closing": False, "locked": False}
+    state = {"phase": Phase.DESCEND, "closing": False, "locked": False}
 
     def snap(caption: str) -> None:
         lookat = 0.5 * (scene.data.body("palm").xpos + scene.data.body("object").xpos)
@@ -73,9 +74,9 @@ def render_cycle(
         captions.append(f"{caption}: theta1 {np.degrees(q['theta1']):.0f} deg, "
                         f"slider {round(q['slider'] * 1e3):d} mm")
 
-    def on_sample(_: UMLMScene, phase: str) -> None:
+    def on_sample(_: UMLMScene, phase: Phase) -> None:
         slider = scene.joint_positions()["slider"]
-        if state["phase"] == "descend" and phase != "descend":
+        if state["phase"] is Phase.DESCEND and phase is not Phase.DESCEND:
             snap(SNAPSHOTS[0])
         if not state["closing"] and slider > 0.5 * stroke:
             state["closing"] = True
