@@ -9,8 +9,11 @@ import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
 
 from umlm_ros.nodes.hardware_sim import HardwareSim
+from umlm_ros.nodes.phase_manager import PhaseManager
 
 SPIN_TIMEOUT_S = 10.0
 
@@ -136,3 +139,52 @@ def ros_context():
         yield context
     finally:
         rclpy.try_shutdown(context=context)
+
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# A subscriber to a latched topic: the newest message on joining, then every one (depth 10).
+LATCHED_LISTENER = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+@pytest.fixture
+def suite():
+    """hardware_sim and phase_manager on one fresh context, with a probe recording phases."""
+    made = []
+
+    def make(sim_values=None, manager_values=None):
+        context = rclpy.Context()
+        rclpy.init(context=context)
+        executor = SingleThreadedExecutor(context=context)
+        nodes = []
+        try:
+            nodes.append(HardwareSim(context=context, parameter_overrides=parameters(
+                **({'real_time_factor': 3.0} | (sim_values or {})))))
+            nodes.append(PhaseManager(context=context, parameter_overrides=parameters(
+                **(manager_values or {}))))
+            probe = rclpy.create_node('probe', context=context)
+            nodes.append(probe)
+        except BaseException:
+            for node in nodes:
+                node.destroy_node()
+            rclpy.try_shutdown(context=context)
+            raise
+        for node in nodes:
+            executor.add_node(node)
+        harness = Harness(context, nodes[1], probe, executor)
+        harness.sim = nodes[0]
+        harness.phases = []
+        probe.create_subscription(String, '/umlm/phase', lambda m: harness.phases.append(m.data),
+                                  LATCHED_LISTENER)
+        made.append((harness, nodes))
+        return harness
+
+    try:
+        yield make
+    finally:
+        for harness, nodes in made:
+            harness.executor.shutdown()
+            for node in reversed(nodes):
+                node.destroy_node()
+            rclpy.try_shutdown(context=harness.context)

@@ -178,6 +178,17 @@ class CyclePlan(Protocol):
 
 
 @dataclass(frozen=True)
+class PlannedCycle:
+    """A plan as the ``plan`` topic carries it (a :class:`CyclePlan`); m and rad."""
+
+    vehicle_x: float
+    theta0: float
+    theta1_pregrasp: float
+    theta1_lock: float
+    theta1_lift: float
+
+
+@dataclass(frozen=True)
 class Measurement:
     """One sample of the machine's state (joint_states and odom); SI units, time in s.
 

@@ -262,3 +262,97 @@ def vehicle_speed_from_twist(msg: Twist) -> tuple[float, tuple[str, ...]]:
         if (part, axis) != ("linear", "x") and getattr(vector, axis) != 0.0
     )
     return speed, ignored
+
+
+# ---------------------------------------------------------------------- the suite's messages
+JOINT_NAMES: tuple[str, ...] = (
+    "theta1", "theta0", "theta2", "theta4", "slider", "vehicle_x",
+    "left_alpha1", "left_alpha2", "left_alpha3", "right_alpha1", "right_alpha2", "right_alpha3",
+)
+"""The names ``joint_states`` carries (docs/interfaces.md), in the simulator's order."""
+
+PLAN_NAMES: tuple[str, ...] = (
+    "vehicle_x", "theta0", "theta1_pregrasp", "theta1_lock", "theta1_lift")
+"""The names of the planner's ``plan`` message (JointState positions: m, rad)."""
+
+
+def measured_joints(
+    msg: JointState, required: Sequence[str], known: Sequence[str] = JOINT_NAMES
+) -> dict[str, tuple[float, float]]:
+    """Return (position, velocity) of each ``required`` joint of a ``joint_states`` message.
+
+    Raises
+    ------
+    CommandError
+        Naming the field and the value: names not unique, unknown (not in ``known``) or
+        missing (not all of ``required``); position or velocity of another length than the
+        names (velocity may be empty: then zero), effort neither empty nor that length; a
+        required value that is NaN or infinite.
+    """
+    names = list(msg.name)
+    count = len(names)
+    if not names:
+        raise CommandError("joint_states has no names")
+    if len(set(names)) != count:
+        raise CommandError(f"joint_states names {names!r} are not unique")
+    unknown = [name for name in names if name not in known]
+    if unknown:
+        raise CommandError(f"joint_states has unknown name(s) {unknown!r}")
+    missing = [name for name in required if name not in names]
+    if missing:
+        raise CommandError(f"joint_states lacks {missing!r}")
+    if len(msg.position) != count:
+        raise CommandError(f"joint_states position has {len(msg.position)} values for "
+                           f"{count} names")
+    if len(msg.velocity) not in (0, count):
+        raise CommandError(f"joint_states velocity has {len(msg.velocity)} values for "
+                           f"{count} names")
+    if len(msg.effort) not in (0, count):
+        raise CommandError(f"joint_states effort has {len(msg.effort)} values for "
+                           f"{count} names")
+    out = {}
+    for name in required:
+        index = names.index(name)
+        position = float(msg.position[index])
+        velocity = float(msg.velocity[index]) if len(msg.velocity) else 0.0
+        for field, value in (("position", position), ("velocity", velocity)):
+            if not math.isfinite(value):
+                raise CommandError(f"joint_states {name} {field} = {value!r} is not finite")
+        out[name] = (position, velocity)
+    return out
+
+
+def plan_message(stamp_ns: int, values: Sequence[float]) -> JointState:
+    """Return the ``plan`` message: :data:`PLAN_NAMES` with their values as positions."""
+    msg = JointState()
+    time_message(stamp_ns, msg.header.stamp)
+    msg.name = list(PLAN_NAMES)
+    msg.position = _doubles(values, len(PLAN_NAMES), "plan")
+    return msg
+
+
+def plan_values(msg: JointState) -> dict[str, float]:
+    """Read a ``plan`` message into {name: value} (m, rad).
+
+    Raises
+    ------
+    CommandError
+        If the names are not exactly :data:`PLAN_NAMES` or a value is missing or not finite.
+    """
+    if tuple(msg.name) != PLAN_NAMES:
+        raise CommandError(f"plan names {list(msg.name)!r}: expected {list(PLAN_NAMES)!r}")
+    if len(msg.position) != len(PLAN_NAMES):
+        raise CommandError(f"plan position has {len(msg.position)} values for "
+                           f"{len(PLAN_NAMES)} names")
+    values = {name: float(value) for name, value in zip(PLAN_NAMES, msg.position, strict=True)}
+    for name, value in values.items():
+        if not math.isfinite(value):
+            raise CommandError(f"plan {name} = {value!r} is not finite")
+    return values
+
+
+def force_norm_of(msg: WrenchStamped) -> float:
+    """Return the magnitude of a ``WrenchStamped``'s force, N (NaN if it is not finite)."""
+    force = msg.wrench.force
+    value = math.sqrt(force.x ** 2 + force.y ** 2 + force.z ** 2)
+    return value if math.isfinite(value) else math.nan

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import collections
 import math
-import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -36,11 +35,9 @@ from dataclasses import dataclass, replace
 import rclpy
 from geometry_msgs.msg import PoseStamped, Twist, WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
@@ -57,11 +54,11 @@ from umlm_ros.nodes.conversions import (
     wrench_stamped_message,
 )
 from umlm_ros.nodes.errors import CommandError, ConfigurationError
+from umlm_ros.nodes.launching import run_nodes
 from umlm_ros.nodes.parameters import (
     NodeParameter,
     declare,
     declare_umlm_parameters,
-    report_unused_overrides,
 )
 from umlm_ros.sim.mjcf import SceneOptions
 from umlm_ros.sim.objects import OBJECT_NAMES
@@ -91,7 +88,6 @@ BASE_FRAME = "base_link"
 REQUEST_TIMEOUT_S = 5.0  # a service gives up waiting for the physics thread after this, s
 WARNING_PERIOD_S = 2.0  # throttle of the bad-input warnings, per kind, s
 QOS_DEPTH = 10
-SIGNAL_POLL_S = 0.1  # longest executor wait in main(), so that a signal is seen in time, s
 
 
 # ---------------------------------------------------------------------- parameters
@@ -493,56 +489,23 @@ class HardwareSim(Node):
         self.stop()
         super().destroy_node()
 
-
-def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt(f"signal {signum}")
+    def on_exit(self) -> None:
+        """Log what the physics thread did (called on the way out of the process)."""
+        if self.failure is None:
+            done = self.throughput()
+            rclpy.logging.get_logger(NODE_NAME).info(
+                f"simulated {done.simulated:.3f} s; stepping took {done.stepping:.3f} s and "
+                f"publishing {done.publishing:.3f} s of wall time (capacity "
+                f"{done.capacity:.2f}x real time)")
 
 
 def main(args: list[str] | None = None) -> int:
     """Run the node until SIGINT or SIGTERM; return the exit code.
 
-    0 on a signal, 2 for a refused parameter (the message names it), 1 if the physics thread
-    failed. Shuts down like demo_nodes_py's talker, with one change: rclpy's own signal
-    handlers would shut the context down at once, under the physics thread, which publishes
-    outside the executor (a publish racing the shutdown crashed the process with SIGSEGV). So
-    here a signal only raises KeyboardInterrupt in the main thread, and the ``finally`` clause
-    stops the physics thread before it shuts rclpy down.
+    0 on a signal, 2 for a refused parameter or command line (the message names it), 1 if
+    the physics thread failed (:func:`umlm_ros.nodes.launching.run_nodes`).
     """
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
-    logger = rclpy.logging.get_logger(NODE_NAME)
-    node = None
-    code = 0
-    try:
-        node = HardwareSim(autostart=False)
-        report_unused_overrides([node], node.get_logger())
-        # Started only once ``node`` is bound: a signal during start() still reaches the
-        # finally clause with the node to stop.
-        node.start()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        # A bounded wait returns to Python now and then, so that the signal handler runs.
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=SIGNAL_POLL_S)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ConfigurationError as error:
-        logger.fatal(str(error))
-        code = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-            if node.failure is not None:
-                code = 1
-            else:
-                done = node.throughput()
-                logger.info(
-                    f"simulated {done.simulated:.3f} s; stepping took {done.stepping:.3f} s "
-                    f"and publishing {done.publishing:.3f} s of wall time (capacity "
-                    f"{done.capacity:.2f}x real time)")
-        rclpy.try_shutdown()
-    return code
+    return run_nodes(args, [lambda: HardwareSim(autostart=False)], NODE_NAME)
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import (
@@ -119,6 +119,20 @@ def umlm_parameter(name: str, spec: Spec) -> NodeParameter:
         name, Parameter.Type.DOUBLE, f"{spec.description}; source: {spec.source}",
         unit=spec.unit, low=spec.low, high=spec.high,
     )
+
+
+def settings_parameters(cls: type) -> list[NodeParameter]:
+    """One read-only double :class:`NodeParameter` per field of a settings dataclass.
+
+    Each field's metadata holds a :class:`Spec` (as in ``umlm_ros.model.phases.PhaseSettings``)
+    and its default is the parameter's default.
+    """
+    out = []
+    for item in fields(cls):
+        spec: Spec = item.metadata["spec"]
+        out.append(NodeParameter(item.name, float(item.default), spec.description,
+                                 unit=spec.unit, low=spec.low, high=spec.high))
+    return out
 
 
 def overrides(node: Node) -> Mapping[str, Parameter]:

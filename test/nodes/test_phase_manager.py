@@ -1,0 +1,126 @@
+"""phase_manager in process with hardware_sim: a whole cycle over topics, requests, bad input."""
+
+import math
+import time
+
+import pytest
+from geometry_msgs.msg import PoseStamped
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import UInt8
+from std_srvs.srv import SetBool, Trigger
+
+from umlm_ros.model import UMLMKinematics, load_parameters
+from umlm_ros.model.phases import CYCLE, Phase
+from umlm_ros.nodes.conversions import plan_message
+from umlm_ros.nodes.errors import ConfigurationError
+from umlm_ros.nodes.phase_manager import PhaseManager
+from umlm_ros.sim.objects import GRASP_POSES
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED_LISTENER = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def parameters(**values):
+    return [Parameter(name, value=value) for name, value in values.items()]
+
+
+def plan_for(object_name, vehicle_x=0.0):
+    arm = UMLMKinematics(load_parameters()).arm
+    pose = GRASP_POSES[object_name]
+    theta0 = float(arm.solve_lifting(pose.theta1_pregrasp).theta0)
+    return [vehicle_x, theta0, pose.theta1_pregrasp, arm.grasping_interval(theta0)[0],
+            pose.theta1_lift]
+
+
+def send_plan(suite, values):
+    publisher = suite.probe.create_publisher(JointState, '/umlm/plan', LATCHED)
+    publisher.publish(plan_message(0, values))
+    return publisher
+
+
+def object_z(suite):
+    pose = suite.wait_for_message(PoseStamped, '/umlm/sim/object_pose')
+    return pose.pose.position.z
+
+
+def test_a_plan_runs_the_whole_cycle_over_topics_and_release_retracts(suite):
+    s = suite()
+    topologies = []
+    s.probe.create_subscription(UInt8, '/umlm/topology', lambda m: topologies.append(m.data),
+                                LATCHED_LISTENER)
+    z0 = object_z(s)
+    send_plan(s, plan_for('sphere'))
+    assert s.spin_until(lambda: 'HOLD' in s.phases, timeout=30.0), s.phases
+    assert s.phases == ['IDLE', *[phase.value for phase in CYCLE]]
+    s.spin_for(0.7)  # 2 s of simulation at 3x
+    assert object_z(s) - z0 >= 0.05
+    assert s.node.phase is Phase.HOLD
+    answer = s.call(Trigger, '/umlm/release', Trigger.Request())
+    assert answer.success, answer.message
+    assert s.spin_until(lambda: s.phases[-1] == 'IDLE', timeout=30.0), s.phases
+    assert s.phases[-3:] == ['RELEASE', 'RETRACT', 'IDLE']
+    assert 2 in topologies and topologies[-1] == 1  # free in GRASP and RELEASE, else held
+
+
+def test_requests_in_the_wrong_phase_answer_false_with_why(suite):
+    s = suite()
+    release = s.call(Trigger, '/umlm/release', Trigger.Request())
+    assert not release.success and 'HOLD only' in release.message
+    reset = s.call(Trigger, '/umlm/reset_fault', Trigger.Request())
+    assert not reset.success and 'FAULT only' in reset.message
+
+
+def test_abort_mid_grasp_stops_holds_and_faults_then_a_new_cycle_completes(suite):
+    s = suite()
+    send_plan(s, plan_for('sphere'))
+    assert s.spin_until(lambda: 'GRASP' in s.phases, timeout=30.0), s.phases
+    answer = s.call(Trigger, '/umlm/abort', Trigger.Request())
+    assert answer.success and s.node.phase is Phase.FAULT
+    assert s.spin_until(lambda: s.sim.vehicle_command == 0.0)
+    at_abort = s.node._last.theta1
+    assert s.spin_until(lambda: s.sim.motor_target == pytest.approx(at_abort, abs=0.02))
+    held = s.sim.motor_target
+    s.spin_for(0.3)
+    assert s.sim.motor_target == held  # the motor holds where it was
+    assert s.call(Trigger, '/umlm/reset_fault', Trigger.Request()).success
+    assert s.node.phase is Phase.IDLE
+    # Back to the start of a cycle: the simulator's reset stands in for an operator.
+    assert s.call(Trigger, '/umlm/sim/reset', Trigger.Request()).success
+    s.phases.clear()
+    send_plan(s, plan_for('sphere'))
+    assert s.spin_until(lambda: 'HOLD' in s.phases, timeout=30.0), s.phases
+
+
+def test_a_silent_simulator_trips_the_watchdog(suite):
+    s = suite(manager_values={'watchdog_timeout': 0.3})
+    assert s.spin_until(lambda: s.node._last is not None)
+    assert s.call(SetBool, '/umlm/sim/pause', SetBool.Request(data=True)).success
+    started = time.monotonic()
+    assert s.spin_until(lambda: s.node.phase is Phase.FAULT, timeout=5.0)
+    assert time.monotonic() - started < 2.0
+    assert 'watchdog' in s.node.machine.reason
+
+
+def test_bad_input_is_dropped_and_the_node_keeps_going(suite):
+    s = suite()
+    assert s.spin_until(lambda: s.node._last is not None)
+    bad_plan = plan_message(0, plan_for('sphere'))
+    bad_plan.position[1] = math.nan
+    bad_publisher = s.probe.create_publisher(JointState, '/umlm/plan', LATCHED)
+    bad_publisher.publish(bad_plan)
+    wrong = JointState(name=['theta1', 'bogus'], position=[1.0, 2.0], velocity=[0.0, 0.0])
+    s.publish(JointState, '/umlm/joint_states', wrong, subscribers=1)
+    assert s.spin_until(lambda: s.node.rejected.get('plan', 0) >= 1
+                        and s.node.rejected.get('joint_states', 0) >= 1)
+    assert s.node.phase is Phase.IDLE
+    send_plan(s, plan_for('sphere'))
+    assert s.spin_until(lambda: 'DESCEND' in s.phases, timeout=20.0)
+
+
+def test_a_bad_parameter_is_refused_by_name(ros_context):
+    with pytest.raises(ConfigurationError, match=r'parameter grasp_speed = 5.0 .*\[0.01, 2\]'):
+        PhaseManager(context=ros_context, parameter_overrides=parameters(grasp_speed=5.0))
