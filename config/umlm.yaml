@@ -39,6 +39,8 @@
       l24: 0.0205                # Sec. 5: 20.5 mm
       distal_link_angle: 1.3962634015954636  # assumption: 80 deg (gives l25 by Eq. 23)
       alpha_max: 1.0471975511965976          # assumption: 60 deg
+      phalanx_width: 0.020       # assumption: 20 mm along the arm (docs/simulation.md)
+      phalanx_thickness: 0.010   # assumption: 10 mm in the finger plane
 
     # The paper's PSO design vector x = (l16, l21, l22, k1, k2, tau_s1, tau_s2), Table 2.
     gripper_group: B

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from umlm_ros.model import load_parameters
+from umlm_ros.model.grasp import gripper_rotation
 from umlm_ros.sim.assembly import assemble
 
 
@@ -95,3 +96,10 @@ def test_frames_are_right_handed_and_o3_x_points_to_the_right_finger(assembly):
         assert matrix.T @ matrix == pytest.approx(np.eye(3))
     right_mcp = assembly.fingers['right'].points['mcp'] - assembly.o3.origin
     assert float(right_mcp @ assembly.o3.x) > 0.0
+
+
+def test_the_models_gripper_rotation_is_o3_of_the_assembly(params):
+    theta1 = math.radians(153.8)
+    a = assemble(params, theta1)
+    rotation = gripper_rotation(a.angles['theta0'])
+    assert rotation == pytest.approx(np.stack([a.o3.x, a.o3.y, a.o3.z]), abs=1e-12)

@@ -15,8 +15,9 @@ import pytest
 
 from umlm_ros.model import load_parameters
 from umlm_ros.model.kinematics import UMLMKinematics
+from umlm_ros.model.objects import pentagonal_prism_vertices
 from umlm_ros.sim.mjcf import SceneOptions, build_mjcf, main, spring_reference
-from umlm_ros.sim.objects import OBJECT_NAMES, pentagonal_prism_vertices
+from umlm_ros.sim.objects import OBJECT_NAMES
 from umlm_ros.sim.scene import JOINT_STATE_NAMES, UMLMScene
 
 NOISE_LOOP_BOUND = 0.5e-3  # m, over 1 s of motor noise about the home pose

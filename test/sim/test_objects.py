@@ -1,30 +1,24 @@
-"""The objects of Table 1: frames at their centres, the irregular body on a stable face."""
+"""The objects of Table 1: frames at their centres, clear of the open fingers."""
 
 import math
 
 import mujoco
 import numpy as np
 import pytest
-from scipy.spatial import ConvexHull
 
-from umlm_ros.model import load_parameters
+from umlm_ros.model import UMLMKinematics, load_parameters
+from umlm_ros.model.grasp import phalanx_clearance
+from umlm_ros.model.objects import irregular_vertices, solid_centroid
 from umlm_ros.sim.mjcf import (
     SceneOptions,
     build_mjcf,
-    clear_grasp_depth,
+    default_grasp_depth,
     grasp_centre,
     grasp_pose,
+    grasped_object,
     scene_options,
 )
-from umlm_ros.sim.objects import (
-    GRASP_POSES,
-    OBJECT_NAMES,
-    PAPER_PREGRASP,
-    irregular_vertices,
-    most_stable_face,
-    rotation_onto,
-    solid_centroid,
-)
+from umlm_ros.sim.objects import GRASP_POSES, OBJECT_NAMES, PAPER_PREGRASP, object_shape
 from umlm_ros.sim.readout import SceneReadout
 from umlm_ros.sim.scene import UMLMScene
 
@@ -36,17 +30,9 @@ def params():
     return load_parameters()
 
 
-def test_rotation_onto_turns_one_unit_vector_onto_another():
-    rng = np.random.default_rng(1)
-    for _ in range(20):
-        source, target = (v / np.linalg.norm(v) for v in rng.normal(size=(2, 3)))
-        rotation = rotation_onto(source, target)
-        assert rotation @ source == pytest.approx(target, abs=1e-12)
-        assert rotation @ rotation.T == pytest.approx(np.eye(3), abs=1e-12)
-        assert np.linalg.det(rotation) == pytest.approx(1.0)
-    z = np.array([0.0, 0.0, 1.0])
-    assert rotation_onto(z, -z) @ z == pytest.approx(-z, abs=1e-12)
-    assert rotation_onto(z, z) == pytest.approx(np.eye(3))
+@pytest.fixture(scope='module')
+def kin(params):
+    return UMLMKinematics(params)
 
 
 def test_solid_centroid_is_mujocos_centre_of_mass():
@@ -59,25 +45,6 @@ def test_solid_centroid_is_mujocos_centre_of_mass():
         '</worldbody></mujoco>'
     )
     assert model.body('b').ipos == pytest.approx(solid_centroid(points), abs=1e-9)
-
-
-def test_a_box_rests_on_its_largest_face():
-    box = np.array([[x, y, z] for x in (-0.05, 0.05) for y in (-0.03, 0.03)
-                    for z in (-0.01, 0.01)])
-    assert np.abs(most_stable_face(box)) == pytest.approx([0.0, 0.0, 1.0])
-
-
-@pytest.mark.parametrize('seed', SEEDS)
-def test_irregular_body_stands_on_a_face_that_carries_its_centre_of_mass(seed):
-    points = irregular_vertices(seed, 0.09)
-    assert 0.5 * (points.min(axis=0) + points.max(axis=0)) == pytest.approx(np.zeros(3),
-                                                                            abs=1e-12)
-    bottom = points[points[:, 2] < points[:, 2].min() + 1e-9]
-    assert len(bottom) >= 3  # a face is down, not a vertex or an edge
-    footprint = ConvexHull(bottom[:, :2])
-    centre = solid_centroid(points)[:2]
-    # Inside the footprint: every edge's outward normal has the centre behind it.
-    assert np.all(footprint.equations[:, :2] @ centre + footprint.equations[:, 2] < 0.0)
 
 
 @pytest.mark.parametrize('seed', SEEDS)
@@ -118,18 +85,54 @@ def test_a_given_pregrasp_angle_moves_the_default_placement(params):
         pytest.approx(math.radians(140.0)))
 
 
-@pytest.mark.parametrize('object_name', OBJECT_NAMES)
-def test_the_open_fingers_clear_each_object_at_its_pregrasp_pose(object_name):
-    """The default depth leaves finger_clearance (1 mm) between open phalanges and object."""
+def _mujoco_clearance(object_name, **options):
+    """MuJoCo's smallest distance between the object and the open phalanges at the pre-grasp."""
     pose = GRASP_POSES[object_name]
     scene = UMLMScene.from_parameters(object_name=object_name,
-                                      theta1_home=pose.theta1_pregrasp)
+                                      theta1_home=pose.theta1_pregrasp, **options)
     model, data = scene.model, scene.data
     target = model.geom('object_geom').id
-    gaps = [mujoco.mj_geomDistance(model, data, target, model.geom(f'{side}_{part}_geom').id,
-                                   0.1, None)
-            for side in ('left', 'right') for part in ('proximal', 'middle', 'distal')]
-    assert min(gaps) == pytest.approx(SceneOptions().finger_clearance, abs=2e-5)
+    return min(
+        mujoco.mj_geomDistance(model, data, target, model.geom(f'{side}_{part}_geom').id,
+                               0.1, None)
+        for side in ('left', 'right') for part in ('proximal', 'middle', 'distal')
+    )
+
+
+@pytest.mark.parametrize('object_name', OBJECT_NAMES)
+def test_the_open_fingers_clear_each_object_at_its_pregrasp_pose(object_name):
+    """The model's depth leaves finger_clearance (1 mm) by MuJoCo's mj_geomDistance."""
+    assert _mujoco_clearance(object_name) == pytest.approx(SceneOptions().finger_clearance,
+                                                           abs=2e-5)
+
+
+@pytest.mark.parametrize(
+    ('object_name', 'options'),
+    [
+        ('prism', {'object_quat_wxyz': (math.cos(0.3), 0.0, 0.0, math.sin(0.3))}),
+        ('irregular', {'irregular_seed': 5, 'object_quat_wxyz': (0.8, 0.0, 0.6, 0.0)}),
+        ('sphere', {'finger_clearance': 0.004}),
+        # Small enough to clear the fingers by 6.3 mm at the shallowest depth searched (40 mm).
+        ('irregular', {'irregular_seed': 3}),
+    ],
+)
+def test_mujoco_measures_the_models_clearance_for_turned_objects_and_other_seeds(
+    params, kin, object_name, options
+):
+    options = scene_options(object_name=object_name, **options)
+    depth = default_grasp_depth(params, options)
+    shape = object_shape(object_name, params.objects, prism_length=options.prism_length,
+                         irregular_size=options.irregular_size,
+                         irregular_seed=options.irregular_seed)
+    theta0 = float(kin.arm.solve_lifting(GRASP_POSES[object_name].theta1_pregrasp).theta0)
+    model = phalanx_clearance(kin, grasped_object(shape, options.object_quat_wxyz), theta0,
+                              depth)
+    assert model >= options.finger_clearance - 1e-12
+    measured = _mujoco_clearance(object_name, **{
+        name: getattr(options, name)
+        for name in ('object_quat_wxyz', 'irregular_seed', 'finger_clearance')
+    })
+    assert measured == pytest.approx(model, abs=2e-5)
 
 
 @pytest.mark.parametrize('object_name', OBJECT_NAMES)
@@ -145,4 +148,4 @@ def test_the_descent_does_not_press_the_fingers_onto_the_object(object_name):
 
 def test_an_object_the_fingers_never_clear_is_refused(params):
     with pytest.raises(ValueError, match='do not clear the sphere by 200.0 mm'):
-        clear_grasp_depth(params, scene_options(finger_clearance=0.2))
+        default_grasp_depth(params, scene_options(finger_clearance=0.2))

@@ -18,7 +18,13 @@ from umlm_ros.model.arm import (
     Topology,
     arm_direction,
 )
-from umlm_ros.model.errors import KinematicsError, ModelError, OutOfReachError, ParameterError
+from umlm_ros.model.errors import (
+    KinematicsError,
+    ModelError,
+    OutOfReachError,
+    ParameterError,
+)
+from umlm_ros.model.grasp import ConvexObject, grasp_depth
 from umlm_ros.model.gripper import (
     FingerKinematics,
     FingerLinkage,
@@ -47,6 +53,7 @@ __all__ = [
     "ArmKinematics",
     "ArmPose",
     "ArmRates",
+    "ConvexObject",
     "CycleSweep",
     "Dynamics",
     "FingerGeometry",
@@ -68,6 +75,7 @@ __all__ = [
     "UMLMParameters",
     "VehicleMounting",
     "arm_direction",
+    "grasp_depth",
     "link_direction",
     "load_parameters",
     "loading_cycle_sweep",

@@ -114,6 +114,10 @@ class FingerGeometry:
     proximal phalanx l18. Loop 2 (Eq. 21): l21, coupler l24, link l22 rigid with the distal
     phalanx, middle phalanx l19. The distal phalanx l20 and l22 form the rigid triangle of
     Eq. 23 with the angle ``distal_link_angle`` between them.
+
+    Each phalanx is a box joint to joint (no end caps), ``phalanx_thickness`` across its line in
+    the finger plane and ``phalanx_width`` along the arm, centred on the finger plane: the
+    simulator's collision geoms and the model's grasp depth (:mod:`umlm_ros.model.grasp`).
     """
 
     l18: float = _param("m", 0.005, 0.2, "Sec. 5: 38.3 mm", "proximal phalanx l18")
@@ -126,6 +130,12 @@ class FingerGeometry:
     )
     alpha_max: float = _param(
         "rad", _deg(5.0), _deg(120.0), "assumption", "largest relative angle alpha2, alpha3"
+    )
+    phalanx_width: float = _param(
+        "m", 0.002, 0.1, "assumption", "width of a phalanx along the arm (normal to its plane)"
+    )
+    phalanx_thickness: float = _param(
+        "m", 0.001, 0.05, "assumption", "thickness of a phalanx in the finger plane"
     )
 
 

@@ -36,9 +36,9 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-from scipy.optimize import brentq
 
-from umlm_ros.model import ModelError, UMLMParameters, load_parameters
+from umlm_ros.model import ModelError, UMLMKinematics, UMLMParameters, load_parameters
+from umlm_ros.model.grasp import DEFAULT_FINGER_CLEARANCE, ConvexObject, grasp_depth
 from umlm_ros.model.planar import FloatArray
 from umlm_ros.sim.assembly import Assembly, Frame, assemble
 from umlm_ros.sim.objects import (
@@ -82,14 +82,14 @@ class SceneOptions:
     default object's centre at the grasp centre of the pre-grasp pose (below), or no pedestal
     when ``object_pos`` is given; 0: no pedestal.
     With h_base = 0.3 m the open fingertips never come lower than about 0.12 m above the
-    ground, so objects stand on a pedestal, as on the paper's target vehicle (y_veh, Eq. 20)."""
+    ground, so objects stand on a pedestal, as on the paper's target vehicle (y_veh, Eq. 27)."""
     grasp_depth: float | None = None
     """Depth of the grasp centre below the bell-crank pivot O3 along -y3, m: where the default
     object's centre sits at the pre-grasp pose. None: the shallowest depth at which the open
-    phalanges clear the object by ``finger_clearance`` (:func:`clear_grasp_depth`, MuJoCo's
-    ``mj_geomDistance``), so that the descent does not press the fingers onto the object
-    (99.6 mm for the 100 mm sphere)."""
-    finger_clearance: float = 0.001
+    phalanges clear the object by ``finger_clearance`` (:func:`default_grasp_depth`, the model's
+    :func:`umlm_ros.model.grasp.grasp_depth`), so that the descent does not press the fingers
+    onto the object (95.8 mm for the 100 mm sphere)."""
+    finger_clearance: float = DEFAULT_FINGER_CLEARANCE
     """Gap between the open phalanges and the object at the pre-grasp pose, m, for the default
     ``grasp_depth``."""
     prism_length: float = 0.100
@@ -149,10 +149,6 @@ class SceneOptions:
     """Each of l11, the bell crank, the pusher, kg."""
     palm_mass: float = 0.30
     """Palm plate with the finger bearings, kg (rigid with the arm)."""
-    phalanx_width: float = 0.020
-    """Phalanx width along the arm, m (assumption)."""
-    phalanx_thickness: float = 0.010
-    """Phalanx thickness in the finger plane, m (assumption)."""
     phalanx_density: float = 2700.0
     """Phalanx density, kg/m^3 (aluminium)."""
     finger_link_mass: float = 0.004
@@ -197,7 +193,7 @@ class SceneOptions:
         positive = (
             "prism_length", "irregular_size", "motor_torque_limit", "motor_speed_limit",
             "motor_kp", "timestep", "bar_linear_density", "slider_mass", "gripper_link_mass",
-            "palm_mass", "phalanx_width", "phalanx_thickness", "phalanx_density",
+            "palm_mass", "phalanx_density",
             "finger_link_mass", "vehicle_force_limit", "vehicle_speed_limit", "impratio",
         )
         for name in positive:
@@ -394,8 +390,9 @@ def _phalanx_box(
     length = float(np.linalg.norm(along))
     x_axis = along / length
     y_axis = np.cross(normal, x_axis)
-    half = [0.5 * length, 0.5 * options.phalanx_thickness, 0.5 * options.phalanx_width]
-    mass = options.phalanx_density * length * options.phalanx_thickness * options.phalanx_width
+    finger = builder.assembly.params.finger  # one source with the model's grasp depth
+    half = [0.5 * length, 0.5 * finger.phalanx_thickness, 0.5 * finger.phalanx_width]
+    mass = options.phalanx_density * length * finger.phalanx_thickness * finger.phalanx_width
     builder.moving_mass += mass
     ET.SubElement(element, "geom", {
         "name": name, "class": "phalanx", "size": _fmt(half), "mass": _fmt(mass),
@@ -486,56 +483,54 @@ def grasp_centre(params: UMLMParameters, options: SceneOptions) -> FloatArray:
     """World point ``grasp_depth`` below O3 along -y3 at the pre-grasp pose, m."""
     depth = options.grasp_depth
     if depth is None:
-        depth = clear_grasp_depth(params, options)
+        depth = default_grasp_depth(params, options)
     pregrasp = assemble(params, grasp_pose(options).theta1_pregrasp, options.vehicle_x)
     return pregrasp.o3.point(np.array([0.0, -depth]))
 
 
-_DEPTH_SCAN = np.arange(0.040, 0.250, 0.001)  # m below O3: where clear_grasp_depth looks
-_DISTANCE_CUTOFF = 0.1  # m: mj_geomDistance reports at most this
+def grasped_object(shape: ObjectShape, quat_wxyz: Sequence[float]) -> ConvexObject:
+    """Return the model's convex form of the scene's object geom, turned by ``quat_wxyz``.
+
+    The cylinder geom lies along the object frame's x (``zaxis="1 0 0"`` in :func:`_object`).
+    """
+    if shape.geom_type == "sphere":
+        grasped = ConvexObject.sphere(2.0 * shape.size[0], shape.name)
+    elif shape.geom_type == "cylinder":
+        grasped = ConvexObject.cylinder(2.0 * shape.size[0], 2.0 * shape.size[1],
+                                        (1.0, 0.0, 0.0), shape.name)
+    else:
+        grasped = ConvexObject.polytope(shape.vertices, shape.name)
+    rotation = np.zeros(9)
+    quat = np.asarray(quat_wxyz, dtype=float)
+    mujoco.mju_quat2Mat(rotation, quat / np.linalg.norm(quat))
+    return grasped.rotated(rotation.reshape(3, 3))
 
 
-def clear_grasp_depth(params: UMLMParameters, options: SceneOptions) -> float:
-    """Return the shallowest depth below O3 (m) at which the open fingers clear the object.
+def default_grasp_depth(params: UMLMParameters, options: SceneOptions) -> float:
+    """Return the depth below O3 (m) at which the open fingers clear the scene's object.
 
-    The scene is built once at the pre-grasp pose (the keyframe there, topology 1, fingers
-    open), and the object is moved along -y3 below O3; MuJoCo's ``mj_geomDistance`` gives
-    its distance to each phalanx. The result is where that distance first reaches
-    ``options.finger_clearance`` (scanned in 1 mm steps, then refined by scipy's ``brentq``).
+    At the object's pre-grasp pose: the model's :func:`umlm_ros.model.grasp.grasp_depth`, with
+    the object's geom as MuJoCo sees it and ``options.finger_clearance``. test/sim/
+    test_objects.py checks with MuJoCo's ``mj_geomDistance`` that the open phalanges clear each
+    object by that much.
 
     Raises
     ------
     ValueError
         If no depth in 40-250 mm clears the object.
     """
-    pose = grasp_pose(options)
-    probe = replace(options, theta1_home=pose.theta1_pregrasp, grasp_depth=0.3,
-                    support_height=0.0, object_pos=None)
-    model = mujoco.MjModel.from_xml_string(build_mjcf(params, probe))
-    data = mujoco.MjData(model)
-    address = int(model.joint("object_joint").qposadr[0])
-    target = model.geom("object_geom").id
-    phalanges = [model.geom(f"{side}_{part}_geom").id
-                 for side in ("left", "right") for part in PHALANX_NAMES]
-    o3 = assemble(params, pose.theta1_pregrasp, options.vehicle_x).o3
+    kinematics = UMLMKinematics(params)
+    theta0 = float(kinematics.arm.solve_lifting(grasp_pose(options).theta1_pregrasp).theta0)
+    shape = scene_object_shape(params, options)
+    grasped = grasped_object(shape, options.object_quat_wxyz)
+    return grasp_depth(kinematics, grasped, theta0, options.finger_clearance)
 
-    def gap(depth: float) -> float:
-        centre = o3.point(np.array([0.0, -depth]))
-        data.qpos[address:address + 3] = (centre[0], 0.0, centre[2])
-        mujoco.mj_kinematics(model, data)
-        return min(mujoco.mj_geomDistance(model, data, target, geom, _DISTANCE_CUTOFF, None)
-                   for geom in phalanges) - options.finger_clearance
 
-    for index, depth in enumerate(_DEPTH_SCAN.tolist()):
-        if gap(depth) >= 0.0:
-            if index == 0:
-                return depth
-            # The previous depth, 1 mm shallower, did not clear: the crossing lies between.
-            return float(brentq(gap, depth - 0.001, depth, xtol=1e-6))
-    raise ValueError(
-        f"the open fingers do not clear the {options.object_name} by "
-        f"{options.finger_clearance * 1e3:.1f} mm at any depth from "
-        f"{_DEPTH_SCAN[0] * 1e3:.0f} to {_DEPTH_SCAN[-1] * 1e3:.0f} mm below O3"
+def scene_object_shape(params: UMLMParameters, options: SceneOptions) -> ObjectShape:
+    """Return the geometry of the scene's object (``options.object_name`` and its sizes)."""
+    return object_shape(
+        options.object_name, params.objects, prism_length=options.prism_length,
+        irregular_size=options.irregular_size, irregular_seed=options.irregular_seed,
     )
 
 
@@ -604,14 +599,11 @@ def build_mjcf(
     params = load_parameters() if params is None else params
     options = scene_options(options, **overrides)
     if options.grasp_depth is None and options.object_pos is None:
-        options = replace(options, grasp_depth=clear_grasp_depth(params, options))
+        options = replace(options, grasp_depth=default_grasp_depth(params, options))
     assembly = assemble(params, options.theta1_home, options.vehicle_x)
     friction = params.dynamics.static_friction if options.friction is None else options.friction
     builder = _Builder(assembly, options)
-    shape = object_shape(
-        options.object_name, params.objects, prism_length=options.prism_length,
-        irregular_size=options.irregular_size, irregular_seed=options.irregular_seed,
-    )
+    shape = scene_object_shape(params, options)
     object_pos = (
         np.asarray(options.object_pos, dtype=float) if options.object_pos is not None
         else _default_object_pos(params, options, shape)
@@ -699,7 +691,7 @@ def _assets_and_world(
                                   "size": "3 3 0.05", "material": "grid"})
     top = support_top(builder.assembly.params, options, shape)
     if top > 0.0:
-        builder.comment(world, "Pedestal under the object (the target vehicle of Eq. 20): a post "
+        builder.comment(world, "Pedestal under the object (the target vehicle of Eq. 27): a post "
                                "50 mm square, narrower than the objects, so that the fingers "
                                "can close under them.")
         ET.SubElement(world, "geom", {
