@@ -82,8 +82,10 @@
       prism_mass: 0.95           # Table 1: 0.95 kg (Sec. 6 says 0.9 kg)
       irregular_mass: 0.65       # Table 1: 0.65 kg
 
-    # Offsets of the planner's Eq. 20 (the paper gives no values).
+    # Offsets of the planner's Eq. 27 (the paper gives no values) and the vehicle's travel.
     vehicle:
       h_base: 0.30               # assumption: joint A 300 mm above the ground (deck + base)
       x_ofs: 0.0                 # assumption: the vehicle origin lies vertically below G
       l_ofs: 0.0                 # assumption: the palm centre O3 is at the bell-crank pivot
+      travel_min: -2.5           # assumption: vehicle origin from -2.5 m ...
+      travel_max: 2.5            # ... to +2.5 m along world x (the ground plane is +-3 m)

@@ -174,6 +174,14 @@ def test_vehicle_offsets_are_loaded_and_range_checked(params):
         parameters_from_dict(raw)
 
 
+def test_vehicle_travel_is_loaded_and_must_be_ordered(params):
+    assert (params.vehicle.travel_min, params.vehicle.travel_max) == (-2.5, 2.5)
+    raw = _raw()
+    raw["vehicle"]["travel_min"] = 3.0
+    with pytest.raises(ParameterError, match=r"vehicle\.travel_min = 3 m must be smaller"):
+        parameters_from_dict(raw)
+
+
 def test_several_params_files_merge_parameter_by_parameter(tmp_path):
     """Like repeated --params-file: a later file adds a group and overrides one value."""
     extra = tmp_path / "pso.yaml"

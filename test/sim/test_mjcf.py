@@ -118,6 +118,18 @@ def test_slider_has_hard_stops_at_the_stroke_and_a_preloaded_spring(params):
         -123.0 - params.dynamics.slider_spring_stiffness * stroke)
 
 
+def test_vehicle_reads_its_absolute_position_and_stops_at_its_travel(params):
+    scene = UMLMScene.from_parameters(params, vehicle_x=0.4)
+    model = scene.model
+    joint = model.joint('vehicle_x_joint')
+    assert model.jnt_limited[joint.id]
+    assert joint.range == pytest.approx([params.vehicle.travel_min, params.vehicle.travel_max])
+    assert scene.joint_positions()['vehicle_x'] == pytest.approx(0.4)
+    assert scene.data.body('vehicle').xpos[0] == pytest.approx(0.4)
+    with pytest.raises(ValueError, match=r'vehicle_x = 2\.6 m is outside the vehicle\'s travel'):
+        build_mjcf(params, vehicle_x=2.6)
+
+
 @pytest.mark.parametrize('group', ['A', 'B'])
 def test_finger_springs_hold_their_preload_against_the_stops(group):
     params = load_parameters(gripper_group=group)

@@ -1,4 +1,4 @@
-"""The objects of Table 1: frames at their centres, clear of the open fingers."""
+"""The objects of Table 1: frames at their centres, clear of the open fingers, plannable."""
 
 import math
 
@@ -9,6 +9,8 @@ import pytest
 from umlm_ros.model import UMLMKinematics, load_parameters
 from umlm_ros.model.grasp import phalanx_clearance
 from umlm_ros.model.objects import irregular_vertices, solid_centroid
+from umlm_ros.model.planner import VehicleArmPlanner
+from umlm_ros.sim.assembly import assemble
 from umlm_ros.sim.mjcf import (
     SceneOptions,
     build_mjcf,
@@ -133,6 +135,28 @@ def test_mujoco_measures_the_models_clearance_for_turned_objects_and_other_seeds
         for name in ('object_quat_wxyz', 'irregular_seed', 'finger_clearance')
     })
     assert measured == pytest.approx(model, abs=2e-5)
+
+
+@pytest.mark.parametrize('object_name', OBJECT_NAMES)
+def test_planning_from_the_default_placement_gives_back_the_grasp_pose(params, object_name):
+    """The planner, from the placed object's centre alone, finds the object's grasp pose."""
+    options = scene_options(object_name=object_name)
+    model = mujoco.MjModel.from_xml_string(build_mjcf(params, options))
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    centre = data.body('object').xpos.copy()
+    shape = object_shape(object_name, params.objects, prism_length=options.prism_length,
+                         irregular_size=options.irregular_size,
+                         irregular_seed=options.irregular_seed)
+    grasped = grasped_object(shape, options.object_quat_wxyz)
+    plan = VehicleArmPlanner(params).plan(centre, grasped)
+    pose = GRASP_POSES[object_name]
+    assert math.degrees(plan.theta1_pregrasp - pose.theta1_pregrasp) == pytest.approx(
+        0.0, abs=0.1)
+    assert plan.vehicle_x == pytest.approx(options.vehicle_x, abs=1e-3)
+    # The plan's pose puts the simulator's grasp centre on the object's centre.
+    o3 = assemble(params, plan.theta1_pregrasp, plan.vehicle_x).o3
+    assert o3.point([0.0, -plan.grasp_depth]) == pytest.approx(centre, abs=1e-9)
 
 
 @pytest.mark.parametrize('object_name', OBJECT_NAMES)

@@ -1,6 +1,7 @@
 """Pure-numpy model of the UMLM: parameters, closed-loop kinematics, errors.
 
-No ROS, no MuJoCo (test/test_layering.py keeps it so). Typical notebook use::
+No ROS, no MuJoCo (test/test_layering.py keeps it so). The vehicle-arm planner (Sec. 3) is
+:class:`VehicleArmPlanner`. Typical notebook use::
 
     from umlm_ros.model import UMLMKinematics, load_parameters
     kin = UMLMKinematics(load_parameters())           # config/umlm.yaml, group B
@@ -23,6 +24,8 @@ from umlm_ros.model.errors import (
     ModelError,
     OutOfReachError,
     ParameterError,
+    PlanningError,
+    UnreachableTargetError,
 )
 from umlm_ros.model.grasp import ConvexObject, grasp_depth
 from umlm_ros.model.gripper import (
@@ -46,6 +49,7 @@ from umlm_ros.model.parameters import (
     load_parameters,
     parameters_from_dict,
 )
+from umlm_ros.model.planner import Plan, VehicleArmPlanner
 
 __all__ = [
     "ArmAccelerations",
@@ -69,10 +73,14 @@ __all__ = [
     "ModelError",
     "OutOfReachError",
     "ParameterError",
+    "Plan",
+    "PlanningError",
     "TestObjects",
     "Topology",
     "UMLMKinematics",
     "UMLMParameters",
+    "UnreachableTargetError",
+    "VehicleArmPlanner",
     "VehicleMounting",
     "arm_direction",
     "grasp_depth",

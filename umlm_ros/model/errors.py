@@ -57,3 +57,57 @@ class OutOfReachError(KinematicsError):
         where = f" {context}" if context else ""
         message = f"{name} = {shown} is outside the reachable interval {bounds}{where}"
         super().__init__(message)
+
+
+def _shown(value: float, unit: str) -> str:
+    """``value`` with its unit, and in degrees too where the unit is rad."""
+    text = f"{value:.6g} {unit}" if unit else f"{value:.6g}"
+    if unit == "rad":
+        text += f" ({math.degrees(value):.3f} deg)"
+    return text
+
+
+class PlanningError(ModelError):
+    """The vehicle-arm planner cannot give a plan for a target (Sec. 3)."""
+
+
+class UnreachableTargetError(PlanningError):
+    """A target needs a value beyond one of the mechanism's or the vehicle's limits.
+
+    Attributes
+    ----------
+    quantity : str
+        What the target needs (``theta0``, ``vehicle_x``, ``theta1_lift`` ...).
+    value : float
+        The value it needs, in ``unit``.
+    limit : str
+        Name of the limit it crosses (``vehicle.travel_max``, ``the servo's theta1 range`` ...).
+    bound : float
+        The limit's value, in ``unit``; NaN for a limit that is not one number (an assembly).
+    unit : str
+        Unit of ``value`` and ``bound``.
+    """
+
+    def __init__(
+        self,
+        quantity: str,
+        value: float,
+        limit: str,
+        bound: float,
+        unit: str,
+        context: str = "",
+    ) -> None:
+        self.quantity = quantity
+        self.value = float(value)
+        self.limit = limit
+        self.bound = float(bound)
+        self.unit = unit
+        needed = f"{quantity} = {_shown(self.value, unit)}"
+        if math.isnan(self.bound):
+            crossed = f"beyond {limit}"
+        else:
+            relation = "above" if self.value > self.bound else "below"
+            crossed = f"{relation} {limit} = {_shown(self.bound, unit)}"
+        where = f" {context}" if context else ""
+        message = f"unreachable target: {needed}, {crossed}{where}"
+        super().__init__(message)

@@ -190,11 +190,12 @@ class TestObjects:
 
 @dataclass(frozen=True)
 class VehicleMounting:
-    """Offsets of the arm on its vehicle in the planner's Eq. 20, m.
+    """Offsets of the arm on its vehicle in the planner's Eq. 27, and the vehicle's travel, m.
 
-    Eq. 20 places the end effector at distance l8 + l6 + l9 + l_ofs from the arm pivot G,
+    Eq. 27 places the end effector at distance l8 + l6 + l9 + l_ofs from the arm pivot G,
     along the arm, with G at height h_base + l0 and at -x_veh - x_ofs horizontally in the
-    object's frame O4.
+    object's frame O4. The vehicle origin moves along world x between ``travel_min`` and
+    ``travel_max`` (absolute positions in odom/world, the simulator's slide-joint range).
     """
 
     h_base: float = _param(
@@ -205,6 +206,12 @@ class VehicleMounting:
     )
     l_ofs: float = _param(
         "m", -0.5, 0.5, "assumption", "l_ofs: grasp centre beyond the bell-crank pivot"
+    )
+    travel_min: float = _param(
+        "m", -100.0, 100.0, "assumption", "lowest vehicle position along world x"
+    )
+    travel_max: float = _param(
+        "m", -100.0, 100.0, "assumption", "highest vehicle position along world x"
     )
 
 
@@ -290,6 +297,12 @@ def validate(params: UMLMParameters) -> UMLMParameters:
             f"arm.theta4_right_stop = {arm.theta4_right_stop:.6g} rad must be smaller than "
             f"arm.theta4_left_stop = {arm.theta4_left_stop:.6g} rad (the slider moves right "
             "as theta4 decreases)"
+        )
+    vehicle = params.vehicle
+    if not vehicle.travel_min < vehicle.travel_max:
+        raise ParameterError(
+            f"vehicle.travel_min = {vehicle.travel_min:.6g} m must be smaller than "
+            f"vehicle.travel_max = {vehicle.travel_max:.6g} m"
         )
     if params.gripper_group not in params.gripper_groups:
         raise ParameterError(

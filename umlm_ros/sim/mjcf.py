@@ -105,7 +105,8 @@ class SceneOptions:
     """Pre-grasp motor angle, rad, for the default object position; None takes the object's
     grasp pose (``objects.GRASP_POSES``: 153.8 deg, the cylinder 110 deg)."""
     vehicle_x: float = 0.0
-    """Initial vehicle position along world x, m."""
+    """Initial vehicle position along world x, m (within vehicle.travel_min ... travel_max);
+    ``vehicle_x_joint`` reads the absolute position."""
 
     slider_preload: float = 170.0
     """Slider spring force at the left stop, N (calibrated). 170 N is the force that
@@ -598,6 +599,12 @@ def build_mjcf(
     """
     params = load_parameters() if params is None else params
     options = scene_options(options, **overrides)
+    travel = (params.vehicle.travel_min, params.vehicle.travel_max)
+    if not travel[0] <= options.vehicle_x <= travel[1]:
+        raise ValueError(
+            f"vehicle_x = {options.vehicle_x!r} m is outside the vehicle's travel "
+            f"[{travel[0]:.6g}, {travel[1]:.6g}] m (vehicle.travel_min, vehicle.travel_max)"
+        )
     if options.grasp_depth is None and options.object_pos is None:
         options = replace(options, grasp_depth=default_grasp_depth(params, options))
     assembly = assemble(params, options.theta1_home, options.vehicle_x)
@@ -715,9 +722,18 @@ def _vehicle(builder: _Builder, world: ET.Element) -> tuple[ET.Element, ET.Eleme
         f"joint A (frame O1) at h_base = {params.vehicle.h_base:.6g} m and the arm pivot G "
         f"x_ofs = {params.vehicle.x_ofs:.6g} m behind the vehicle origin.",
     )
+    builder.comment(
+        world,
+        "vehicle_x_joint reads the vehicle origin's absolute world x (ref = the initial "
+        "position) and stops at its travel, vehicle.travel_min and travel_max "
+        f"([{params.vehicle.travel_min:.6g}, {params.vehicle.travel_max:.6g}] m), inside the "
+        "ground plane.",
+    )
     vehicle = builder.body(world, "vehicle", origin, None)
-    builder.joint(vehicle, "vehicle_x_joint", np.array([1.0, 0.0, 0.0]), kind="slide",
-                  damping="0")
+    builder.joint(vehicle, "vehicle_x_joint", np.array([1.0, 0.0, 0.0]), options.vehicle_x,
+                  kind="slide", damping="0",
+                  range=_fmt([params.vehicle.travel_min, params.vehicle.travel_max]),
+                  **{"class": "stop"})
     chassis = ET.SubElement(vehicle, "geom", {
         "name": "chassis", "type": "box", "size": "0.3 0.2 0.05", "pos": "0 0 0.1",
         "rgba": "0.25 0.25 0.3 1",
