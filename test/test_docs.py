@@ -79,3 +79,79 @@ def test_gripper_design_table_matches_the_code():
     assert f" {score.value[0]:.0f} | {score.value[1]:.0f} |" in row
     row = text.split("| scenarios with a force below the floor |", 1)[1].split("\n", 1)[0]
     assert f" {100 * score.ejecting_fraction[0]:.1f} % |" in row
+
+
+PLANNER_HEIGHTS = (0.10, 0.15, 0.20, 0.25, 0.30, 0.35, 0.40, 0.45, 0.50, 0.55)
+
+
+def planner_mode_rows():
+    """Rows of docs/model.md's paper-vs-mechanism table (the 100 mm sphere, target x = 0)."""
+    import math
+
+    import numpy as np
+
+    from umlm_ros.model import (
+        ConvexObject,
+        UMLMKinematics,
+        UnreachableTargetError,
+        VehicleArmPlanner,
+        grasp_depth,
+    )
+
+    params = load_parameters()
+    kinematics = UMLMKinematics(params)
+    depth = grasp_depth(kinematics, ConvexObject.sphere(params.objects.sphere_diameter), 1.0)
+    mechanism = VehicleArmPlanner(params, kinematics=kinematics)
+    paper = VehicleArmPlanner(params, "paper", kinematics=kinematics)
+
+    def attempt(planner, target, *grasp):
+        try:
+            return planner.plan(target, *grasp), ""
+        except UnreachableTargetError as error:
+            return None, f"refused: {error.limit}"
+
+    rows = []
+    for z in PLANNER_HEIGHTS:
+        target = (0.0, 0.0, z)
+        ours, our_refusal = attempt(mechanism, target, depth)
+        theirs, their_refusal = attempt(paper, target)
+        cells = [f"{z:.2f}",
+                 f"{math.degrees(ours.theta0):.2f}" if ours else our_refusal,
+                 f"{math.degrees(theirs.theta0):.2f}" if theirs else their_refusal,
+                 f"{(theirs.vehicle_x - ours.vehicle_x) * 1e3:+.1f}" if ours and theirs else "—"]
+        if theirs:
+            reached = mechanism.grasp_point(theirs.theta0, theirs.vehicle_x, depth)
+            miss = (reached - np.array(target)) * 1e3
+            cells.append(f"{miss[0]:+.1f}, {miss[2]:+.1f}")
+        else:
+            cells.append("—")
+        rows.append("| " + " | ".join(cells) + " |")
+    return rows
+
+
+def test_planner_mode_table_matches_the_code():
+    text = (ROOT / "docs" / "model.md").read_text()
+    for row in planner_mode_rows():
+        assert row in text, row
+
+
+def test_grasp_depth_table_matches_the_code():
+    """docs/model.md quotes the model's grasp depth of each object at its grasp pose."""
+    import math
+
+    from umlm_ros.model import UMLMKinematics
+    from umlm_ros.model.grasp import grasp_depth
+    from umlm_ros.sim.mjcf import grasped_object, scene_object_shape, scene_options
+    from umlm_ros.sim.objects import GRASP_POSES
+
+    text = (ROOT / "docs" / "model.md").read_text()
+    params = load_parameters()
+    kinematics = UMLMKinematics(params)
+    for name, label in (("sphere", "sphere"), ("cylinder", "cylinder"), ("prism", "prism"),
+                        ("irregular", "irregular (seed 0)")):
+        options = scene_options(object_name=name)
+        theta0 = float(kinematics.arm.solve_lifting(GRASP_POSES[name].theta1_pregrasp).theta0)
+        grasped = grasped_object(scene_object_shape(params, options), options.object_quat_wxyz)
+        depth = grasp_depth(kinematics, grasped, theta0, options.finger_clearance)
+        row = text.split(f"| {label} |", 1)[1].split("\n", 1)[0]
+        assert row.startswith(f" {math.degrees(theta0):.2f}° | {depth * 1e3:.1f} mm |"), row
