@@ -39,6 +39,8 @@
       l24: 0.0205                # Sec. 5: 20.5 mm
       distal_link_angle: 1.3962634015954636  # assumption: 80 deg (gives l25 by Eq. 26)
       alpha_max: 1.0471975511965976          # assumption: 60 deg
+      phalanx_width: 0.020       # assumption: 20 mm along the arm (docs/simulation.md)
+      phalanx_thickness: 0.010   # assumption: 10 mm in the finger plane
 
     # The paper's PSO design vector x = (l16, l21, l22, k1, k2, tau_s1, tau_s2), Table 2.
     gripper_group: B
@@ -80,8 +82,10 @@
       prism_mass: 0.95           # Table 1: 0.95 kg (Sec. 6 says 0.9 kg)
       irregular_mass: 0.65       # Table 1: 0.65 kg
 
-    # Offsets of the planner's Eqs. 27-29 (the paper gives no values).
+    # Offsets of the planner's Eqs. 27-29 (the paper gives no values) and the vehicle's travel.
     vehicle:
       h_base: 0.30               # assumption: joint A 300 mm above the ground (deck + base)
       x_ofs: 0.0                 # assumption: the vehicle origin lies vertically below G
       l_ofs: 0.0                 # assumption: the palm centre O3 is at the bell-crank pivot
+      travel_min: -2.5           # assumption: vehicle origin from -2.5 m ...
+      travel_max: 2.5            # ... to +2.5 m along world x (the ground plane is +-3 m)

@@ -15,8 +15,9 @@ import pytest
 
 from umlm_ros.model import load_parameters
 from umlm_ros.model.kinematics import UMLMKinematics
+from umlm_ros.model.objects import pentagonal_prism_vertices
 from umlm_ros.sim.mjcf import SceneOptions, build_mjcf, main, spring_reference
-from umlm_ros.sim.objects import OBJECT_NAMES, pentagonal_prism_vertices
+from umlm_ros.sim.objects import OBJECT_NAMES
 from umlm_ros.sim.scene import JOINT_STATE_NAMES, UMLMScene
 
 NOISE_LOOP_BOUND = 0.5e-3  # m, over 1 s of motor noise about the home pose
@@ -115,6 +116,18 @@ def test_slider_has_hard_stops_at_the_stroke_and_a_preloaded_spring(params):
     stroke = kin.arm.slider_stroke
     assert passive_force(model, data, 'slider_joint', stroke) == pytest.approx(
         -123.0 - params.dynamics.slider_spring_stiffness * stroke)
+
+
+def test_vehicle_reads_its_absolute_position_and_stops_at_its_travel(params):
+    scene = UMLMScene.from_parameters(params, vehicle_x=0.4)
+    model = scene.model
+    joint = model.joint('vehicle_x_joint')
+    assert model.jnt_limited[joint.id]
+    assert joint.range == pytest.approx([params.vehicle.travel_min, params.vehicle.travel_max])
+    assert scene.joint_positions()['vehicle_x'] == pytest.approx(0.4)
+    assert scene.data.body('vehicle').xpos[0] == pytest.approx(0.4)
+    with pytest.raises(ValueError, match=r'vehicle_x = 2\.6 m is outside the vehicle\'s travel'):
+        build_mjcf(params, vehicle_x=2.6)
 
 
 @pytest.mark.parametrize('group', ['A', 'B'])

@@ -1,6 +1,7 @@
 """Pure-numpy model of the UMLM: parameters, closed-loop kinematics, errors.
 
-No ROS, no MuJoCo (test/test_layering.py keeps it so). Typical notebook use::
+No ROS, no MuJoCo (test/test_layering.py keeps it so). The vehicle-arm planner (Sec. 3) is
+:class:`VehicleArmPlanner`. Typical notebook use::
 
     from umlm_ros.model import UMLMKinematics, load_parameters
     kin = UMLMKinematics(load_parameters())           # config/umlm.yaml, group B
@@ -18,7 +19,15 @@ from umlm_ros.model.arm import (
     Topology,
     arm_direction,
 )
-from umlm_ros.model.errors import KinematicsError, ModelError, OutOfReachError, ParameterError
+from umlm_ros.model.errors import (
+    KinematicsError,
+    ModelError,
+    OutOfReachError,
+    ParameterError,
+    PlanningError,
+    UnreachableTargetError,
+)
+from umlm_ros.model.grasp import ConvexObject, grasp_depth
 from umlm_ros.model.gripper import (
     FingerKinematics,
     FingerLinkage,
@@ -40,6 +49,7 @@ from umlm_ros.model.parameters import (
     load_parameters,
     parameters_from_dict,
 )
+from umlm_ros.model.planner import Plan, VehicleArmPlanner
 
 __all__ = [
     "ArmAccelerations",
@@ -47,6 +57,7 @@ __all__ = [
     "ArmKinematics",
     "ArmPose",
     "ArmRates",
+    "ConvexObject",
     "CycleSweep",
     "Dynamics",
     "FingerGeometry",
@@ -62,12 +73,17 @@ __all__ = [
     "ModelError",
     "OutOfReachError",
     "ParameterError",
+    "Plan",
+    "PlanningError",
     "TestObjects",
     "Topology",
     "UMLMKinematics",
     "UMLMParameters",
+    "UnreachableTargetError",
+    "VehicleArmPlanner",
     "VehicleMounting",
     "arm_direction",
+    "grasp_depth",
     "link_direction",
     "load_parameters",
     "loading_cycle_sweep",

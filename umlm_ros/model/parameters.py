@@ -114,6 +114,10 @@ class FingerGeometry:
     proximal phalanx l18. Loop 2 (Eq. 23): l21, coupler l24, link l22 rigid with the distal
     phalanx, middle phalanx l19. The distal phalanx l20 and l22 form the rigid triangle of
     Eq. 26 with the angle ``distal_link_angle`` between them.
+
+    Each phalanx is a box joint to joint (no end caps), ``phalanx_thickness`` across its line in
+    the finger plane and ``phalanx_width`` along the arm, centred on the finger plane: the
+    simulator's collision geoms and the model's grasp depth (:mod:`umlm_ros.model.grasp`).
     """
 
     l18: float = _param("m", 0.005, 0.2, "Sec. 5: 38.3 mm", "proximal phalanx l18")
@@ -126,6 +130,12 @@ class FingerGeometry:
     )
     alpha_max: float = _param(
         "rad", _deg(5.0), _deg(120.0), "assumption", "largest relative angle alpha2, alpha3"
+    )
+    phalanx_width: float = _param(
+        "m", 0.002, 0.1, "assumption", "width of a phalanx along the arm (normal to its plane)"
+    )
+    phalanx_thickness: float = _param(
+        "m", 0.001, 0.05, "assumption", "thickness of a phalanx in the finger plane"
     )
 
 
@@ -180,11 +190,12 @@ class TestObjects:
 
 @dataclass(frozen=True)
 class VehicleMounting:
-    """Offsets of the arm on its vehicle in the planner's Eqs. 27-29, m.
+    """Offsets of the arm on its vehicle in the planner's Eqs. 27-29, and the vehicle's travel, m.
 
     Eq. 27 places the end effector at distance l8 + l6 + l9 + l_ofs from the arm pivot G,
     along the arm, with G at height h_base + l0 and at -x_veh - x_ofs horizontally in the
-    object's frame O4.
+    object's frame O4. The vehicle origin moves along world x between ``travel_min`` and
+    ``travel_max`` (absolute positions in odom/world, the simulator's slide-joint range).
     """
 
     h_base: float = _param(
@@ -195,6 +206,12 @@ class VehicleMounting:
     )
     l_ofs: float = _param(
         "m", -0.5, 0.5, "assumption", "l_ofs: grasp centre beyond the bell-crank pivot"
+    )
+    travel_min: float = _param(
+        "m", -100.0, 100.0, "assumption", "lowest vehicle position along world x"
+    )
+    travel_max: float = _param(
+        "m", -100.0, 100.0, "assumption", "highest vehicle position along world x"
     )
 
 
@@ -280,6 +297,12 @@ def validate(params: UMLMParameters) -> UMLMParameters:
             f"arm.theta4_right_stop = {arm.theta4_right_stop:.6g} rad must be smaller than "
             f"arm.theta4_left_stop = {arm.theta4_left_stop:.6g} rad (the slider moves right "
             "as theta4 decreases)"
+        )
+    vehicle = params.vehicle
+    if not vehicle.travel_min < vehicle.travel_max:
+        raise ParameterError(
+            f"vehicle.travel_min = {vehicle.travel_min:.6g} m must be smaller than "
+            f"vehicle.travel_max = {vehicle.travel_max:.6g} m"
         )
     if params.gripper_group not in params.gripper_groups:
         raise ParameterError(
