@@ -8,8 +8,15 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from umlm_ros.model import ArmKinematics, KinematicsError, OutOfReachError, Topology
-from umlm_ros.model.planar import cross
+from umlm_ros.model import (
+    ArmKinematics,
+    GraspEnd,
+    KinematicsError,
+    OutOfReachError,
+    Topology,
+    arm_direction,
+)
+from umlm_ros.model.planar import circle_intersection, cross
 
 STEP = 1e-6  # rad (or s) for central differences
 RTOL = 1e-6
@@ -25,11 +32,52 @@ def _lifting_grid(arm, n=20001):
 
 
 def _grasp_poses(arm, n=2001):
-    """Topology 2 at several held theta0 across the lifting range."""
-    low, high = arm.lifting_interval()
-    # Near the rocker's extremes the grasp interval shrinks to nothing (theta2 reaches 0 or pi).
-    theta0s = arm.solve_lifting(np.linspace(low, high, 11)[1:-1]).theta0
+    """Topology 2 at several held theta0 across the part of the descent that can grasp."""
+    low, high = arm.grasping_theta0_interval()
+    theta0s = np.linspace(low, high, 11)[1:-1]
     return [(t0, arm.solve_grasping(_inner(arm.grasping_interval(t0), n), t0)) for t0 in theta0s]
+
+
+def _grasp_by_continuation(arm, pregrasp_theta1, samples=1001):
+    """Lock theta1 of topology 2 (NaN where none), found without the solver's branch logic.
+
+    The slider's own motion is followed: theta4 steps from the left stop to the right stop,
+    which puts C = P + l7 u(theta0 - theta4); B, on the circles of radius l2 about A and l3
+    about C, is taken as the solution nearer to the previous B, starting at the descent pose
+    (topology 1, left stop) at ``pregrasp_theta1``. The grasp exists if the loop closes all
+    the way, theta2 stays in (0, pi) and theta1 never rises (by more than 1e-13 rad) above
+    the lowest value it had: the motor turns one way. The lock is theta1 at the right stop.
+    Unlike stepping theta1, this stays well defined at a dead point of topology 2 (B, C, P
+    aligned), where theta1 turns back. The first steps grow geometrically from 1e-12 rad, so
+    a dead point just past the descent pose is seen too; it is missed only within about
+    2e-7 rad of theta1 from the descent pose where that dead point sits exactly.
+    """
+    g = arm.geometry
+    span = g.theta4_left_stop - g.theta4_right_stop
+    offsets = np.concatenate([np.geomspace(1e-12, 1e-3, 100), np.linspace(1e-3, span, samples)])
+    pregrasp = np.atleast_1d(np.asarray(pregrasp_theta1, dtype=float))
+    descent = arm.solve_lifting(pregrasp)
+    theta0 = descent.theta0
+    p = arm.pivot_g + g.l8 * arm_direction(theta0)
+    b = arm.points(descent)["B"]
+    theta1 = pregrasp.copy()
+    lowest = pregrasp.copy()
+    grasps = np.ones(pregrasp.shape, dtype=bool)
+    origin = np.zeros_like(b)
+    for offset in offsets:
+        c = p + g.l7 * arm_direction(theta0 - (g.theta4_left_stop - offset))
+        left, _ = circle_intersection(origin, g.l2, c, g.l3, 1)
+        right, _ = circle_intersection(origin, g.l2, c, g.l3, -1)
+        nearer_left = np.linalg.norm(left - b, axis=-1) <= np.linalg.norm(right - b, axis=-1)
+        b = np.where(nearer_left[:, None], left, right)
+        theta1 = theta1 + np.mod(np.arctan2(b[:, 1], b[:, 0]) - theta1 + math.pi,
+                                 2 * math.pi) - math.pi
+        coupler = c - b  # along theta1 + theta2 + pi
+        theta2 = np.mod(np.arctan2(-coupler[:, 1], -coupler[:, 0]) - theta1, 2 * math.pi)
+        grasps &= np.all(np.isfinite(b), axis=-1) & (theta2 > 0) & (theta2 < math.pi)
+        grasps &= theta1 <= lowest + 1e-13
+        lowest = np.minimum(lowest, theta1)
+    return np.where(grasps, theta1, np.nan)
 
 
 def _close(actual, expected):
@@ -214,6 +262,128 @@ def test_topologies_join_continuously(arm, params, pregrasp_theta0):
     assert high == pytest.approx(theta1, abs=1e-9)  # theta4 = left stop at the upper end
 
 
+# --------------------------------------------------------------------------- the whole descent
+@pytest.fixture(scope="module")
+def descent(arm):
+    """Pre-grasp theta1 over the whole descent (a dense grid, its ends, and both sides of the
+    ends of the part that can grasp), each with its theta0 and its lock found by continuation."""
+    low, high = arm.lifting_interval()
+    edges = [arm.pregrasp_theta1(t) for t in arm.grasping_theta0_interval()]
+    near_edges = [edge + offset for edge in edges for offset in (-1e-6, 1e-6)]
+    pregrasp = np.unique(np.concatenate([np.linspace(low, high, 2001), near_edges]))
+    theta0 = arm.solve_lifting(pregrasp).theta0
+    grasps = np.array([arm.grasp_reach(float(t)).grasps for t in theta0])
+    return pregrasp, theta0, grasps, _grasp_by_continuation(arm, pregrasp)
+
+
+def test_pregrasp_theta1_inverts_the_descent(arm, descent):
+    pregrasp, theta0, _, _ = descent
+    back = np.array([arm.pregrasp_theta1(float(t)) for t in theta0])
+    np.testing.assert_allclose(back, pregrasp, atol=1e-9)
+
+
+@pytest.mark.parametrize("theta0_deg", [30.0, 37.9, 86.0])
+def test_pregrasp_theta1_refuses_a_theta0_the_descent_does_not_reach(arm, theta0_deg):
+    with pytest.raises(
+        OutOfReachError, match=r"\[37\.946, 85\.926\] deg\) of the descent .* no pre-grasp pose"
+    ):
+        arm.pregrasp_theta1(math.radians(theta0_deg))
+    with pytest.raises(OutOfReachError, match="no pre-grasp pose"):
+        arm.grasping_interval(math.radians(theta0_deg))
+
+
+def test_a_grasp_exists_exactly_where_continuation_reaches_the_right_stop(arm, descent):
+    pregrasp, theta0, grasps, lock = descent
+    np.testing.assert_array_equal(grasps, np.isfinite(lock))
+    assert 1500 < np.count_nonzero(grasps) < pregrasp.size  # most of the descent, not all
+    ends = np.array([arm.grasping_interval(float(t)) for t in theta0[grasps]])
+    np.testing.assert_allclose(ends[:, 0], lock[grasps], atol=1e-6)
+    np.testing.assert_allclose(ends[:, 1], pregrasp[grasps], atol=1e-12)
+
+
+def test_topology_2_starts_from_the_descent_pose_over_the_whole_descent(arm, params, descent):
+    """At the pre-grasp theta1 both topologies give the same configuration (same C)."""
+    pregrasp, theta0, grasps, _ = descent
+    lifted = arm.solve_lifting(pregrasp[grasps])
+    grasped = [
+        arm.solve_grasping(t1, float(t0))
+        for t1, t0 in zip(pregrasp[grasps], theta0[grasps], strict=True)
+    ]
+    theta4 = np.array([float(pose.theta4) for pose in grasped])
+    theta2 = np.array([float(pose.theta2) for pose in grasped])
+    c_grasped = np.array([arm.points(pose)["C"] for pose in grasped])
+    np.testing.assert_allclose(theta4, params.arm.theta4_left_stop, atol=1e-9)
+    np.testing.assert_allclose(theta2, lifted.theta2, atol=1e-9)
+    assert np.max(np.linalg.norm(c_grasped - arm.points(lifted)["C"], axis=-1)) <= 1e-9
+
+
+def test_grasping_runs_from_stop_to_stop_over_the_whole_descent(arm, params, descent):
+    """Every grasp interval: loop closed, theta4 falls with theta1 from stop to stop."""
+    pregrasp, theta0, grasps, _ = descent
+    stops = (params.arm.theta4_right_stop, params.arm.theta4_left_stop)
+    for t0 in theta0[grasps][::5]:
+        low, high = arm.grasping_interval(float(t0))
+        pose = arm.solve_grasping(np.linspace(low, high, 200), float(t0))
+        assert np.max(np.abs(arm.loop_residual(pose))) <= 1e-9
+        np.testing.assert_allclose(pose.theta4[[0, -1]], stops, atol=1e-9)
+        assert np.all(np.diff(pose.theta4) > 0.0), math.degrees(t0)
+        assert np.all(pose.theta0 == t0)
+
+
+def test_no_grasp_beyond_the_grasping_theta0_interval_and_the_error_names_it(arm, descent):
+    pregrasp, theta0, grasps, _ = descent
+    assert not grasps[0] and not grasps[-1]  # both ends of the descent
+    theta0_interval = arm.grasping_theta0_interval()
+    for t1, t0 in zip(pregrasp[~grasps], theta0[~grasps], strict=True):
+        with pytest.raises(
+            OutOfReachError,
+            match=r"theta0 = .* outside the reachable interval .* \(\[41\.636, 81\.668\] deg\) "
+            r"in which topology 2 takes the slider from its left to its right stop",
+        ) as raised:
+            arm.grasping_interval(float(t0))
+        assert raised.value.name == "theta0"
+        assert raised.value.interval == theta0_interval
+        with pytest.raises(OutOfReachError, match="in which topology 2"):
+            arm.solve_grasping(t1, float(t0))
+
+
+def test_grasping_theta0_interval_ends_where_the_grasp_degenerates(arm, params):
+    """Bottom: the pre-grasp pose is topology 2's dead point (B, C, P aligned). Top: crank and
+    coupler align (theta2 = pi) just as the slider reaches its right stop."""
+    low, high = arm.grasping_theta0_interval()
+    assert math.degrees(low) == pytest.approx(41.636, abs=5e-4)
+    assert math.degrees(high) == pytest.approx(81.668, abs=5e-4)
+    points = arm.points(arm.solve_lifting(arm.pregrasp_theta1(low)))
+    coupler, rocker = points["C"] - points["B"], points["C"] - points["P"]
+    assert abs(float(cross(coupler, rocker))) / params.arm.l3 / params.arm.l7 < 1e-6
+    lock = arm.solve_grasping(arm.grasping_interval(high)[0], high)
+    assert float(lock.theta2) == pytest.approx(math.pi, abs=1e-5)
+    assert float(lock.theta4) == pytest.approx(params.arm.theta4_right_stop, abs=1e-9)
+
+
+def test_near_the_bottom_of_the_descent_the_arm_is_on_the_other_assembly(arm, params):
+    """Where a fixed branch -1 gave another assembly (theta4 27.0-35.0 deg, not the stop),
+    the branch through the pre-grasp pose is +1; there theta4 falls only while theta1 rises,
+    and not to the right stop."""
+    left, right = params.arm.theta4_left_stop, params.arm.theta4_right_stop
+    for pregrasp in np.radians(np.linspace(268.15, 274.04, 60)):
+        descent = arm.solve_lifting(pregrasp)
+        theta0 = float(descent.theta0)
+        assert arm.grasping_branch(theta0) == 1
+        own, _ = arm._grasping_raw(np.array(pregrasp), theta0, 1)
+        other, _ = arm._grasping_raw(np.array(pregrasp), theta0, -1)
+        assert float(own.theta4) == pytest.approx(left, abs=1e-9)
+        c_own, c_descent = arm.points(own)["C"], arm.points(descent)["C"]
+        assert float(np.linalg.norm(c_own - c_descent)) <= 1e-9
+        assert right <= float(other.theta4) < left - 1e-6  # what the fixed branch returned
+        reach = arm.grasp_reach(theta0)
+        assert not reach.theta1_falls and reach.theta1_end > pregrasp
+        assert reach.theta4_end > right + math.radians(1.0)
+        assert reach.end in (GraspEnd.DEAD_POINT, GraspEnd.ALIGNMENT)
+    for pregrasp in np.radians(np.linspace(60.0, 268.14, 60)):
+        assert arm.grasping_branch(float(arm.solve_lifting(pregrasp).theta0)) == -1
+
+
 # (theta1 deg, expected theta0 deg) from ../shared/notes/paper-errata.md (l7 = l8 = 200 mm).
 @pytest.mark.parametrize(("theta1", "theta0"), [(56.0, 85.9), (153.8, 56.3), (251.5, 43.6)])
 def test_errata_geometry_numbers_are_reproduced(arm, theta1, theta0):
@@ -287,7 +457,8 @@ def test_interval_ends_solve_to_finite_values(params, l7, l8):
     ends = np.array(arm.lifting_interval())
     pose = arm.solve_lifting(ends)
     assert np.all(np.isfinite(pose.theta0)) and np.all(np.isfinite(pose.theta2))
-    for theta0 in arm.solve_lifting(np.linspace(ends[0], ends[1], 25)[1:-1]).theta0:
+    theta0_low, theta0_high = arm.grasping_theta0_interval()
+    for theta0 in np.linspace(theta0_low, theta0_high, 25):
         grasp_ends = np.array(arm.grasping_interval(float(theta0)))
         grasp = arm.solve_grasping(grasp_ends, float(theta0))
         assert np.all(np.isfinite(grasp.theta4)), math.degrees(theta0)
@@ -307,22 +478,19 @@ def test_property_lifting_closure_and_velocity(arm, fraction, omega1):
     assert float(rates.omega0) == pytest.approx(omega1 * float(fd0), rel=1e-5, abs=1e-8)
 
 
-def _grasping_interval_where_it_exists(arm, theta0):
-    """The grasping interval at theta0, or hypothesis.assume(False) where there is none.
+def _grasping_interval_where_it_exists(arm, pregrasp_theta1):
+    """The grasping interval from the descent pose at pregrasp_theta1, or assume(False).
 
-    Near the ends of the lifting range the rocker l7 cannot reach the right stop at all
-    (theta4's largest value on the working branch is below theta4_right_stop): no grasp
-    motion exists there, and grasping_interval must say so rather than return an arc.
+    Near the ends of the descent topology 2 cannot take the slider to its right stop: there
+    grasping_interval must refuse with the interval of theta0 that can, and following the
+    loop by continuation must agree that no grasp exists.
     """
+    theta0 = float(arm.solve_lifting(pregrasp_theta1).theta0)
     try:
         return arm.grasping_interval(theta0)
     except KinematicsError as error:
         assert "topology 2" in str(error)
-        theta1 = np.linspace(0.0, 2.0 * math.pi, 20001)
-        raw, _ = arm._grasping_raw(theta1, theta0)
-        theta4 = raw.theta4[np.isfinite(raw.theta4)]
-        stops = (arm.geometry.theta4_right_stop, arm.geometry.theta4_left_stop)
-        assert not np.any((theta4 >= stops[0]) & (theta4 <= stops[1])), (
+        assert np.isnan(_grasp_by_continuation(arm, pregrasp_theta1, 201)[0]), (
             "grasping_interval refused a theta0 at which the slider can travel"
         )
         assume(False)
@@ -332,8 +500,10 @@ def _grasping_interval_where_it_exists(arm, theta0):
 @given(pose_fraction=st.floats(0.01, 0.99), fraction=st.floats(0.001, 0.999))
 def test_property_grasping_closure_and_velocity(arm, pose_fraction, fraction):
     low, high = arm.lifting_interval()
-    theta0 = float(arm.solve_lifting(low + pose_fraction * (high - low)).theta0)
-    g_low, g_high = _grasping_interval_where_it_exists(arm, theta0)
+    pregrasp = low + pose_fraction * (high - low)
+    theta0 = float(arm.solve_lifting(pregrasp).theta0)
+    g_low, g_high = _grasping_interval_where_it_exists(arm, pregrasp)
+    assert g_high == pytest.approx(pregrasp, abs=1e-9)
     if g_high - g_low < 10 * STEP:
         return  # the rocker is at an extreme: no grasp motion to differentiate
     theta1 = g_low + fraction * (g_high - g_low)
@@ -360,7 +530,10 @@ def test_property_closure_holds_for_other_valid_geometries(params, l7, l8, fract
     pose = arm.solve_lifting(np.linspace(low, high, 200)[1:-1])
     assert np.max(np.abs(arm.loop_residual(pose))) <= 1e-9
     assert np.all(np.diff(pose.theta0) <= 0.0)
-    theta0 = float(arm.solve_lifting(low + fraction * (high - low)).theta0)
-    g_low, g_high = _grasping_interval_where_it_exists(arm, theta0)
+    pregrasp = low + fraction * (high - low)
+    theta0 = float(arm.solve_lifting(pregrasp).theta0)
+    g_low, g_high = _grasping_interval_where_it_exists(arm, pregrasp)
     grasp = arm.solve_grasping(np.linspace(g_low, g_high, 50), theta0)
     assert np.max(np.abs(arm.loop_residual(grasp))) <= 1e-9
+    stops = (arm.geometry.theta4_right_stop, arm.geometry.theta4_left_stop)
+    np.testing.assert_allclose(grasp.theta4[[0, -1]], stops, atol=1e-9)

@@ -15,6 +15,8 @@ from umlm_ros.model.arm import (
     ArmKinematics,
     ArmPose,
     ArmRates,
+    GraspEnd,
+    GraspReach,
     Topology,
     arm_direction,
 )
@@ -52,6 +54,8 @@ __all__ = [
     "FingerGeometry",
     "FingerKinematics",
     "FingerLinkage",
+    "GraspEnd",
+    "GraspReach",
     "GraspState",
     "GripperGroup",
     "GripperInput",

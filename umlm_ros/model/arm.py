@@ -15,8 +15,11 @@ Conventions (checked against Eq. 2; see docs/model.md):
 
 Topology 1 (lifting/descending, the slider held at a stop) fixes theta4: the arm and l7 form
 one body and the mechanism is the four-bar ABCG. Topology 2 (grasping/releasing) holds theta0:
-l7 swings about P and drives the slider (Eq. 6). Every solve is in closed form (circle
-intersections) and vectorised over arrays of theta1.
+l7 swings about P and drives the slider (Eq. 6). It starts from the pre-grasp pose (the
+descent's pose at that theta0) and is solved on the assembly branch through it; near the bottom
+of the descent that is the other branch, and no grasp reaches the right stop there
+(docs/model.md, "Reachable intervals"). Every solve is in closed form (circle intersections)
+and vectorised over arrays of theta1.
 """
 
 from __future__ import annotations
@@ -24,22 +27,23 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from enum import IntEnum
+from enum import Enum, IntEnum
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from umlm_ros.model.errors import KinematicsError, OutOfReachError
 from umlm_ros.model.parameters import ArmGeometry
-from umlm_ros.model.planar import FloatArray, circle_intersection, polar
+from umlm_ros.model.planar import FloatArray, circle_intersection, cross, polar
 
 TWO_PI = 2.0 * math.pi
 
-# Assembly modes (see planar.circle_intersection): C lies to the right of B->G in topology 1
-# and to the right of B->P in topology 2. Both give 0 < theta2 < pi and join continuously at
-# the switch between topologies (test_arm.py checks it).
+# Assembly mode of topology 1 (see planar.circle_intersection): C lies to the right of B->G,
+# which gives 0 < theta2 < pi. Topology 2 has no fixed mode: it takes the one through the
+# pre-grasp pose at the held theta0 (ArmKinematics.grasping_branch), so that both topologies
+# share that pose. C is to the right of B->P (-1) over most of the descent and to the left
+# (+1) near its bottom, past the pose where B, C and P align (test_arm.py checks both).
 LIFTING_BRANCH = -1
-GRASPING_BRANCH = -1
 # The slider-crank (Eq. 6) works on the branch with the crank end below the slider line.
 SLIDER_BRANCH = 1
 
@@ -103,6 +107,70 @@ def _solve2(
     return (r0 * m11 - m01 * r1) / det, (m00 * r1 - r0 * m10) / det
 
 
+class GraspEnd(Enum):
+    """What ends topology 2's motion from the pre-grasp pose towards the slider's right stop."""
+
+    RIGHT_STOP = "the slider's right stop"
+    ALIGNMENT = "an alignment of crank l2 and coupler l3 (theta2 = 0 or 180 deg)"
+    DEAD_POINT = "a dead point (coupler l3 and rocker l7 aligned)"
+    NO_MOTION = "no motion: the slider cannot leave its left stop"
+
+
+@dataclass(frozen=True)
+class GraspReach:
+    """How far topology 2 takes the slider from the pre-grasp pose at one held theta0.
+
+    Attributes
+    ----------
+    theta0 : float, rad
+        The held arm angle.
+    pregrasp_theta1 : float, rad
+        Motor angle of the pre-grasp pose (the descent's pose at theta0, left stop).
+    branch : int
+        Assembly mode through the pre-grasp pose (+1: C left of B -> P, -1: right).
+    theta1_falls : bool
+        Whether theta4 falls (the slider moves towards its right stop) as theta1 falls.
+    theta1_end : float, rad
+        Where that motion ends (pregrasp_theta1 if it cannot start).
+    theta4_end : float, rad
+        The smallest theta4 it reaches: theta4_right_stop when a grasp exists.
+    end : GraspEnd
+        What ends it.
+    """
+
+    theta0: float
+    pregrasp_theta1: float
+    branch: int
+    theta1_falls: bool
+    theta1_end: float
+    theta4_end: float
+    end: GraspEnd
+
+    @property
+    def grasps(self) -> bool:
+        """True if the motor, turning theta1 down, takes the slider to its right stop."""
+        return self.end is GraspEnd.RIGHT_STOP and self.theta1_falls
+
+    def describe(self) -> str:
+        """One sentence on the motion from the pre-grasp pose (for error messages)."""
+        where = (
+            f"from the pre-grasp pose theta1 = {math.degrees(self.pregrasp_theta1):.3f} deg "
+            f"(branch {self.branch:+d})"
+        )
+        if self.end is GraspEnd.NO_MOTION:
+            return f"{where} the slider cannot leave its left stop"
+        reached = (
+            f"theta4 falls to {math.degrees(self.theta4_end):.3f} deg, at theta1 = "
+            f"{math.degrees(self.theta1_end):.3f} deg, where it meets {self.end.value}"
+        )
+        if self.theta1_falls:
+            return f"{where} {reached}"
+        return (
+            f"{where} theta4 falls only while theta1 rises (the pre-grasp pose is past "
+            f"topology 2's dead point), and {reached}"
+        )
+
+
 class ArmKinematics:
     """Positions, velocities and accelerations of the arm in both topologies.
 
@@ -130,6 +198,8 @@ class ArmKinematics:
                 f"got a stroke of {self.slider_stroke * 1e3:.3f} mm"
             )
         self._lifting_interval_cache: dict[float, tuple[float, float]] = {}
+        self._grasp_reach_cache: dict[float, GraspReach] = {}
+        self._grasping_theta0_interval: tuple[float, float] | None = None
         self.lifting_interval()  # raises if topology 1 cannot be assembled
 
     # ------------------------------------------------------------------ slider (Eqs. 6-8)
@@ -314,11 +384,80 @@ class ArmKinematics:
         return self._checked(pose, interval, context)
 
     # ------------------------------------------------------------------ topology 2
-    def _grasping_raw(self, theta1: FloatArray, theta0: float) -> tuple[ArmPose, FloatArray]:
+    def pregrasp_theta1(self, theta0: float) -> float:
+        """theta1 (rad) at which the descent (topology 1, left stop) reaches ``theta0``.
+
+        This is the pre-grasp pose from which topology 2 starts with theta0 held. Closed form:
+        C = P + l7 u(theta0 - theta4_left_stop) is known, and B lies on the circles of radius
+        l2 about A and l3 about C; of the two, the one that topology 1's branch gives back.
+
+        Parameters
+        ----------
+        theta0 : float, rad
+            Held arm angle.
+
+        Raises
+        ------
+        OutOfReachError
+            If theta0 lies outside the descent's theta0 range (topology 1 at the left stop).
+        """
+        g = self.geometry
+        theta0 = float(theta0)
+        low, high = self.lifting_interval()
+        radius, _ = self._lifting_rocker(g.theta4_left_stop)
+        c = self.pivot_g + g.l8 * arm_direction(theta0) + g.l7 * arm_direction(
+            theta0 - g.theta4_left_stop
+        )
+        best: tuple[float, float] | None = None  # (distance of C, theta1)
+        for branch in (1, -1):
+            b, exists = circle_intersection(np.zeros(2), g.l2, c, g.l3, branch)
+            if not exists:
+                continue
+            theta1 = low + float(np.mod(np.arctan2(b[1], b[0]) - low, TWO_PI))
+            if theta1 > high + 1e-9 and theta1 - TWO_PI > low - 1e-9:
+                theta1 -= TWO_PI  # just below the interval's low end, by rounding
+            if not low - 1e-9 <= theta1 <= high + 1e-9:
+                continue
+            theta1 = min(max(theta1, low), high)
+            lifted, _ = self._lifting_raw(np.array(theta1), g.theta4_left_stop)
+            # With theta4 fixed, C turns about G with theta0: |GC| |d theta0| is C's distance.
+            turn = float(np.mod(lifted.theta0 - theta0 + math.pi, TWO_PI)) - math.pi
+            distance = radius * abs(turn)
+            if best is None or distance < best[0]:
+                best = (distance, theta1)
+        # The other B gives another C, far away unless both coincide; near a dead point of
+        # topology 1 the C solved back from theta1 carries an error of order sqrt(rounding).
+        if best is None or not best[0] <= 1e-6:
+            ends = self.solve_lifting(np.array([high, low])).theta0  # theta0 falls
+            raise OutOfReachError(
+                "theta0", theta0, (float(ends[0]), float(ends[1])), "rad",
+                "of the descent (topology 1 at theta4 = "
+                f"{math.degrees(g.theta4_left_stop):.3f} deg): no pre-grasp pose",
+            )
+        return best[1]
+
+    def grasping_branch(self, theta0: float) -> int:
+        """Assembly mode of topology 2 at held ``theta0``: +1 or -1 (planar.circle_intersection).
+
+        The one whose C, intersected with the circle of radius l7 about P, is the pre-grasp
+        pose's C (left (+1) or right (-1) of B -> P). It changes where the pre-grasp pose is a
+        dead point of topology 2 (l3 and l7 aligned): at theta0 = 41.636 deg with the
+        configured geometry, below which it is +1.
+
+        Raises
+        ------
+        OutOfReachError
+            If theta0 has no pre-grasp pose (:meth:`pregrasp_theta1`).
+        """
+        return self.grasp_reach(theta0).branch
+
+    def _grasping_raw(
+        self, theta1: FloatArray, theta0: float, branch: int
+    ) -> tuple[ArmPose, FloatArray]:
         g = self.geometry
         p = self.pivot_g + g.l8 * arm_direction(theta0)
         b = polar(theta1, g.l2)
-        c, exists = circle_intersection(b, g.l3, p, g.l7, GRASPING_BRANCH)
+        c, exists = circle_intersection(b, g.l3, p, g.l7, branch)
         theta4 = theta0 - _angle_of_direction(c - p)
         theta4 = np.mod(theta4 + math.pi, TWO_PI) - math.pi
         theta2 = self._theta2(theta1, b, c)
@@ -328,39 +467,221 @@ class ArmKinematics:
         )
         return ArmPose(theta1, np.full_like(theta1, theta0), theta2, theta4), valid
 
-    def grasping_interval(self, theta0: float) -> tuple[float, float]:
-        """Reachable theta1 interval (rad) of topology 2 with theta0 held.
+    def _grasp_events(self, theta0: float) -> FloatArray:
+        """theta1 where topology 2's validity can change at theta0, on either branch.
 
-        Its ends put the slider at its two stops (theta4 = theta4_left_stop and
-        theta4_right_stop), unless the loop cannot be assembled before that.
+        The same events as :meth:`_alignment_angles` and :meth:`_tangency_angles` about P
+        plus the two stops, as one batch of circle intersections (circle of radius r about A
+        with a circle about ``center``): crank and coupler aligned (|AC| = l2 + l3 or
+        |l3 - l2|, C on the circle of radius l7 about P), coupler and rocker aligned (|PB| =
+        l3 + l7 or |l3 - l7|) and the slider at a stop (C fixed, |BC| = l3).
         """
         g = self.geometry
-        theta0 = float(theta0)
         p = self.pivot_g + g.l8 * arm_direction(theta0)
-        candidates = self._alignment_angles(p, g.l7) + self._tangency_angles(p, g.l7)
-        for stop in (g.theta4_left_stop, g.theta4_right_stop):
-            c = p + g.l7 * arm_direction(theta0 - stop)
-            for branch in (1, -1):
-                b, exists = circle_intersection(np.zeros(2), g.l2, c, g.l3, branch)
-                if exists:
-                    candidates.append(float(np.arctan2(b[1], b[0])))
-        return self._largest_valid_arc(
-            candidates, lambda t: self._grasping_raw(t, theta0)[1],
-            f"of topology 2 at theta0 = {math.degrees(theta0):.3f} deg",
+        stops = p + g.l7 * arm_direction(
+            theta0 - np.array([g.theta4_left_stop, g.theta4_right_stop])
         )
+        centers = np.concatenate([np.stack([p] * 4), stops])
+        radius_about_a = np.array([g.l2 + g.l3, abs(g.l3 - g.l2), g.l2, g.l2, g.l2, g.l2])
+        radius_about_center = np.array(
+            [g.l7, g.l7, g.l3 + g.l7, abs(g.l3 - g.l7), g.l3, g.l3]
+        )
+        # An alignment's point is C; the crank points along it, or against it if l3 > l2.
+        towards_b = np.array([1.0, math.copysign(1.0, g.l2 - g.l3), 1.0, 1.0, 1.0, 1.0])
+        angles = []
+        for branch in (1, -1):
+            point, exists = circle_intersection(
+                np.zeros_like(centers), radius_about_a, centers, radius_about_center, branch
+            )
+            point = towards_b[:, None] * point
+            angles.append(np.arctan2(point[exists, 1], point[exists, 0]))
+        return np.concatenate(angles)
 
-    def solve_grasping(self, theta1: ArrayLike, theta0: float) -> ArmPose:
-        """Topology 2: theta4 and theta2 from theta1 with theta0 held (Eq. 2).
+    def _grasp_run(
+        self, theta0: float, start: float, branch: int, direction: int, events: FloatArray
+    ) -> float:
+        """Length (rad) of the valid run of topology 2 from ``start`` in ``direction``.
+
+        The arcs between the events (the first one from ``start``) are valid up to the
+        first whose midpoint is not; 0 if the first arc is invalid already.
+        """
+        steps = np.unique(np.mod(direction * (events - start), TWO_PI))
+        steps = np.append(steps[steps > 1e-12], TWO_PI)
+        middles = start + direction * 0.5 * (np.append(0.0, steps[:-1]) + steps)
+        valid = self._grasping_raw(middles, theta0, branch)[1]
+        invalid = np.flatnonzero(~valid)
+        count = int(invalid[0]) if invalid.size else steps.size
+        return float(steps[count - 1]) if count > 0 else 0.0
+
+    def grasp_reach(self, theta0: float) -> GraspReach:
+        """How far topology 2 takes the slider from the pre-grasp pose at held theta0.
+
+        On the branch through the pre-grasp pose, the motion is followed from
+        :meth:`pregrasp_theta1` in the direction of theta1 in which theta4 falls, from event to
+        event (stops, alignments, dead points; closed form), until the slider reaches its
+        right stop or the loop stops it. Cached per theta0.
 
         Raises
         ------
         OutOfReachError
-            If any theta1 lies outside :meth:`grasping_interval` (the slider stops).
+            If theta0 has no pre-grasp pose (:meth:`pregrasp_theta1`).
         """
+        theta0 = float(theta0)
+        cached = self._grasp_reach_cache.get(theta0)
+        if cached is not None:
+            return cached
+        if len(self._grasp_reach_cache) > 4096:
+            self._grasp_reach_cache.clear()
+        g = self.geometry
+        pregrasp = self.pregrasp_theta1(theta0)
+        b = polar(pregrasp, g.l2)
+        p = self.pivot_g + g.l8 * arm_direction(theta0)
+        c = p + g.l7 * arm_direction(theta0 - g.theta4_left_stop)
+        side = float(cross(p - b, c - b)) / (g.l3 * float(np.linalg.norm(p - b)))
+        # At a dead point of topology 2 (side ~ 0) both branches pass through the pose.
+        branches = (1 if side > 0.0 else -1,) if abs(side) > 1e-9 else (-1, 1)
+        events = self._grasp_events(theta0)
+        reaches = [self._follow_grasp(theta0, pregrasp, branch, events) for branch in branches]
+        reach = next((r for r in reaches if r.grasps), reaches[0])
+        self._grasp_reach_cache[theta0] = reach
+        return reach
+
+    def _follow_grasp(
+        self, theta0: float, pregrasp: float, branch: int, events: FloatArray
+    ) -> GraspReach:
+        g = self.geometry
+        direction = -1
+        run = self._grasp_run(theta0, pregrasp, branch, direction, events)
+        if run == 0.0:
+            direction = 1
+            run = self._grasp_run(theta0, pregrasp, branch, direction, events)
+        if run == 0.0:
+            return GraspReach(theta0, pregrasp, branch, True, pregrasp,
+                              g.theta4_left_stop, GraspEnd.NO_MOTION)
+        theta1_end = pregrasp + direction * run
+        end, _ = self._grasping_raw(np.array(theta1_end), theta0, branch)
+        if np.isfinite(end.theta4) and abs(float(end.theta4) - g.theta4_right_stop) <= 1e-9:
+            kind = GraspEnd.RIGHT_STOP
+        else:
+            # A dead point is a tangency: evaluate just inside the run to stay off NaN.
+            end, _ = self._grasping_raw(
+                np.array(pregrasp + direction * run * (1.0 - 1e-9)), theta0, branch
+            )
+            aligned = abs(math.sin(float(end.theta2))) < 1e-4
+            kind = GraspEnd.ALIGNMENT if aligned else GraspEnd.DEAD_POINT
+        return GraspReach(theta0, pregrasp, branch, direction < 0, theta1_end,
+                          float(end.theta4), kind)
+
+    def grasping_theta0_interval(self) -> tuple[float, float]:
+        """theta0 interval (rad) of the descent in which a grasp reaches the right stop.
+
+        Found by scanning the descent's pre-grasp poses (91 theta1 samples over
+        :meth:`lifting_interval`) and bisecting each end to 1e-11 rad of theta1; the longest
+        run is returned (a run shorter than the scan's spacing would be missed). With the
+        configured geometry it is [41.636, 81.668] deg. Computed once, on first use.
+
+        Raises
+        ------
+        KinematicsError
+            If no pre-grasp pose of the descent has a grasp.
+        """
+        if self._grasping_theta0_interval is None:
+            low, high = self.lifting_interval()
+
+            def exists(theta1: float) -> bool:
+                theta0 = float(self.solve_lifting(theta1).theta0)
+                try:
+                    return self.grasp_reach(theta0).grasps
+                except OutOfReachError:  # theta0 rounded just past the descent's ends
+                    return False
+
+            samples = np.linspace(low, high, 91)
+            flags = np.array([exists(float(t)) for t in samples])
+            if not np.any(flags):
+                raise KinematicsError(
+                    "no pre-grasp pose of the descent lets topology 2 reach the slider's right "
+                    f"stop (arm.theta4_right_stop = "
+                    f"{math.degrees(self.geometry.theta4_right_stop):.3f} deg)"
+                )
+            best, run_start = (0, -1), None
+            for index, flag in enumerate(flags):
+                if flag:
+                    run_start = index if run_start is None else run_start
+                    if index - run_start > best[1] - best[0]:
+                        best = (run_start, index)
+                else:
+                    run_start = None
+
+            def bisect(inside: float, outside: float) -> float:
+                while abs(outside - inside) > 1e-11:
+                    middle = 0.5 * (inside + outside)
+                    if exists(middle):
+                        inside = middle
+                    else:
+                        outside = middle
+                return inside
+
+            first, last = best
+            theta1_low = samples[first] if first == 0 else bisect(samples[first],
+                                                                   samples[first - 1])
+            theta1_high = samples[last] if last == samples.size - 1 else bisect(
+                samples[last], samples[last + 1])
+            ends = self.solve_lifting(np.array([theta1_high, theta1_low])).theta0
+            self._grasping_theta0_interval = (float(ends[0]), float(ends[1]))
+        return self._grasping_theta0_interval
+
+    def grasping_interval(self, theta0: float) -> tuple[float, float]:
+        """Reachable theta1 interval (rad) of topology 2 with theta0 held: (lock, pre-grasp).
+
+        Computed on the assembly branch through the pre-grasp pose
+        (:meth:`grasping_branch`). The upper end is :meth:`pregrasp_theta1` (slider at its left
+        stop, the descent's pose); the grasp turns theta1 down from there, theta4 falls, and
+        the lower end puts the slider at its right stop, where it locks. The lower end may
+        lie below 0 or the upper above 2 pi: the interval is not wrapped.
+
+        Raises
+        ------
+        OutOfReachError
+            If theta0 has no pre-grasp pose, or if topology 2 cannot take the slider from its
+            left stop to its right stop with theta1 falling (a dead point, an alignment of
+            crank and coupler or a turned motion comes first). The error names theta0 and
+            :meth:`grasping_theta0_interval`, and says what stops the motion.
+        """
+        reach = self.grasp_reach(theta0)
+        if not reach.grasps:
+            try:
+                theta0_interval = self.grasping_theta0_interval()
+            except KinematicsError as error:
+                raise KinematicsError(
+                    f"no grasp in topology 2 at theta0 = {math.degrees(theta0):.3f} deg: "
+                    f"{reach.describe()}"
+                ) from error
+            raise OutOfReachError(
+                "theta0", theta0, theta0_interval, "rad",
+                "in which topology 2 takes the slider from its left to its right stop "
+                f"(theta4 = {math.degrees(self.geometry.theta4_left_stop):.3f} to "
+                f"{math.degrees(self.geometry.theta4_right_stop):.3f} deg) with theta1 "
+                f"falling: {reach.describe()}",
+            )
+        return reach.theta1_end, reach.pregrasp_theta1
+
+    def solve_grasping(self, theta1: ArrayLike, theta0: float) -> ArmPose:
+        """Topology 2: theta4 and theta2 from theta1 with theta0 held (Eq. 2).
+
+        On the branch through the pre-grasp pose (:meth:`grasping_branch`): at
+        ``pregrasp_theta1(theta0)`` it gives the descent's pose back (theta4 at the left stop).
+
+        Raises
+        ------
+        OutOfReachError
+            If any theta1 lies outside :meth:`grasping_interval` (the slider stops), or if
+            theta0 has no grasp interval.
+        """
+        theta0 = float(theta0)
         interval = self.grasping_interval(theta0)
         context = f"of topology 2 at theta0 = {math.degrees(theta0):.3f} deg"
         theta1 = self._wrap_checked(theta1, interval, context)
-        pose, _ = self._grasping_raw(theta1, float(theta0))
+        pose, _ = self._grasping_raw(theta1, theta0, self.grasp_reach(theta0).branch)
         return self._checked(pose, interval, context)
 
     # ------------------------------------------------------------------ rates
