@@ -79,3 +79,50 @@ def test_gripper_design_table_matches_the_code():
     assert f" {score.value[0]:.0f} | {score.value[1]:.0f} |" in row
     row = text.split("| scenarios with a force below the floor |", 1)[1].split("\n", 1)[0]
     assert f" {100 * score.ejecting_fraction[0]:.1f} % |" in row
+
+
+def test_model_md_grasp_figures_match_the_code():
+    """docs/model.md ("Reachable intervals") quotes where along the descent a grasp exists."""
+    import math
+
+    import numpy as np
+
+    from umlm_ros.model import ArmKinematics, GraspEnd
+
+    text = (ROOT / "docs" / "model.md").read_text()
+    paragraph = text.split("Topology 2 starts from the **pre-grasp pose**", 1)[1]
+    paragraph = paragraph.split("![Topology 2 along the descent", 1)[0]
+    arm = ArmKinematics(load_parameters().arm)
+
+    def deg(value):
+        return f"{math.degrees(value):.2f}°"
+
+    low, high = arm.grasping_theta0_interval()
+    assert f"θ0 ∈ [{deg(low)[:-1]}°, {deg(high)}]" in paragraph
+    assert f"pre-grasp θ1 from {deg(arm.pregrasp_theta1(high))} to " \
+        f"{deg(arm.pregrasp_theta1(low))}" in paragraph
+    assert f"Below\nθ0 = {deg(low)} (pre-grasp θ1 above {deg(arm.pregrasp_theta1(low))})" \
+        in paragraph
+    assert f"(θ0 above {deg(high)})" in paragraph and f"(θ0 below {deg(low)})" in paragraph
+    assert f"the interval [{math.degrees(low):.3f}, {math.degrees(high):.3f}] deg" in paragraph
+
+    theta0 = float(arm.solve_lifting(math.radians(153.8)).theta0)
+    grasp = arm.grasping_interval(theta0)
+    assert f"θ0 = {deg(theta0)} this is θ1 ∈ [{deg(grasp[0])}, {deg(grasp[1])}]" in paragraph
+
+    top = arm.grasp_reach(math.radians(83.0))
+    assert top.theta1_falls and top.end is GraspEnd.ALIGNMENT
+    assert math.cos(float(arm._grasping_raw(np.array(top.theta1_end * (1 - 1e-9)),
+                                            top.theta0, top.branch)[0].theta2)) < 0
+    assert f"At θ0 = 83.00°, θ4 falls only to {deg(top.theta4_end)}, at θ1 = " \
+        f"{deg(top.theta1_end)}" in paragraph
+
+    bottom = arm.grasp_reach(math.radians(40.2))
+    assert bottom.branch == 1 and not bottom.theta1_falls and bottom.end is GraspEnd.ALIGNMENT
+    assert f"At θ0 = 40.20° (pre-grasp θ1 = {deg(bottom.pregrasp_theta1)}) θ4 falls to " \
+        f"{deg(bottom.theta4_end)}, at\n  θ1 = {deg(bottom.theta1_end)}" in paragraph
+    other, _ = arm._grasping_raw(np.linspace(0, 2 * math.pi, 100001), bottom.theta0, -1)
+    closes = np.isfinite(other.theta4) & (other.theta2 > 0) & (other.theta2 < math.pi)
+    largest = float(other.theta4[closes].max())
+    assert largest < arm.geometry.theta4_right_stop
+    assert f"(branch −1) there is {deg(largest)}, below the right stop" in paragraph
