@@ -2,6 +2,7 @@
 
 import math
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import pytest
 
@@ -13,6 +14,7 @@ from umlm_ros.model.phases import (
     PhaseError,
     PhaseMachine,
     PhaseSettings,
+    diagram_markdown,
     phase_diagram,
 )
 
@@ -254,3 +256,9 @@ def test_the_diagram_is_generated_from_the_transitions():
     for transition in TRANSITIONS:
         if transition["source"] != "*":
             assert f"{transition['source'].value} --> {transition['dest'].value}" in text
+
+
+def test_docs_phases_md_is_the_generated_diagram():
+    docs = Path(__file__).resolve().parents[2] / "docs" / "phases.md"
+    assert docs.read_text() == diagram_markdown(), \
+        "regenerate: python -m umlm_ros.model.phases > docs/phases.md"

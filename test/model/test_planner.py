@@ -238,11 +238,11 @@ def test_a_lift_beyond_topology_1s_range_is_refused(planner):
 
 
 def test_a_pose_where_the_slider_cannot_reach_its_right_stop_is_refused(planner):
-    """Near the top of the range the grasping arc ends before the slider's right stop."""
+    """Above theta0 = 81.67 deg crank and coupler align before the slider's right stop."""
     target = target_at(planner, math.radians(85.0), 0.0, SPHERE_DEPTH)
     with pytest.raises(UnreachableTargetError,
-                       match=r"theta4 = .* above the slider's right stop = 0\.471239 rad "
-                             r"\(27\.000 deg\) \(topology 2 at theta0 = 85\.000 deg\)"):
+                       match=r"theta0 = .* \(85\.000 deg\), beyond the grasping topology's "
+                             r"assembly .*\[41\.636, 81\.668\] deg"):
         planner.plan(target, SPHERE_DEPTH)
 
 

@@ -76,16 +76,18 @@ def test_requests_in_the_wrong_phase_answer_false_with_why(suite):
 
 def test_abort_mid_grasp_stops_holds_and_faults_then_a_new_cycle_completes(suite):
     s = suite()
+    commands = s.listen(JointState, '/umlm/motor_command')
     send_plan(s, plan_for('sphere'))
     assert s.spin_until(lambda: 'GRASP' in s.phases, timeout=30.0), s.phases
     answer = s.call(Trigger, '/umlm/abort', Trigger.Request())
     assert answer.success and s.node.phase is Phase.FAULT
     assert s.spin_until(lambda: s.sim.vehicle_command == 0.0)
-    at_abort = s.node._last.theta1
-    assert s.spin_until(lambda: s.sim.motor_target == pytest.approx(at_abort, abs=0.02))
-    held = s.sim.motor_target
+    assert s.spin_until(lambda: len(commands) >= 4)  # home, pre-grasp, lock, then the hold
+    hold = commands[-1].position[0]
+    assert hold == pytest.approx(s.node.machine._last.theta1, abs=0.05)  # where it was
+    assert s.spin_until(lambda: s.sim.motor_target == hold)
     s.spin_for(0.3)
-    assert s.sim.motor_target == held  # the motor holds where it was
+    assert s.sim.motor_target == hold and len(commands) == 4
     assert s.call(Trigger, '/umlm/reset_fault', Trigger.Request()).success
     assert s.node.phase is Phase.IDLE
     # Back to the start of a cycle: the simulator's reset stands in for an operator.

@@ -16,6 +16,8 @@ from umlm_ros.model.arm import (
     ArmKinematics,
     ArmPose,
     ArmRates,
+    GraspEnd,
+    GraspReach,
     Topology,
     arm_direction,
 )
@@ -63,6 +65,8 @@ __all__ = [
     "FingerGeometry",
     "FingerKinematics",
     "FingerLinkage",
+    "GraspEnd",
+    "GraspReach",
     "GraspState",
     "GripperGroup",
     "GripperInput",

@@ -603,3 +603,22 @@ def phase_diagram() -> str:
                  initial=Phase.IDLE.value, auto_transitions=False, graph_engine="mermaid",
                  show_conditions=True, title="phase_manager")
     return model.get_graph().draw(None)
+
+
+DIAGRAM_HEADER = """# The phase machine
+
+Generated from `umlm_ros.model.phases.TRANSITIONS` by the `transitions` library's own Mermaid
+export (`python -m umlm_ros.model.phases > docs/phases.md`); `test/model/test_phases.py` checks
+that this file matches the machine. `advance` is tried on every measurement; its guard is in
+brackets. The phases, their commands and guards are tabled in `umlm_ros/model/phases.py` and
+in `docs/interfaces.md` (section `phase_manager`).
+"""
+
+
+def diagram_markdown() -> str:
+    """Return ``docs/phases.md``: the header and the Mermaid diagram of the machine."""
+    return f"{DIAGRAM_HEADER}\n```mermaid\n{phase_diagram().strip()}\n```\n"
+
+
+if __name__ == "__main__":
+    print(diagram_markdown(), end="")
