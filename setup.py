@@ -20,6 +20,7 @@ CONSOLE_SCRIPTS = [
     'render_cycle = umlm_ros.sim.render:main',
     'hardware_sim = umlm_ros.nodes.hardware_sim:main',
     'phase_manager = umlm_ros.nodes.phase_manager:main',
+    'vehicle_arm_planner = umlm_ros.nodes.vehicle_arm_planner:main',
 ]
 
 setup(

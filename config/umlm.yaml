@@ -81,6 +81,8 @@
       prism_side: 0.064          # Table 1: 64 mm
       prism_mass: 0.95           # Table 1: 0.95 kg (Sec. 6 says 0.9 kg)
       irregular_mass: 0.65       # Table 1: 0.65 kg
+      prism_length: 0.100        # assumption: 100 mm (the paper gives only the 64 mm side)
+      irregular_size: 0.090      # assumption: 90 mm across (the paper gives only its mass)
 
     # Offsets of the planner's Eqs. 27-29 (the paper gives no values) and the vehicle's travel.
     vehicle:

@@ -111,6 +111,16 @@ def test_grasp_depth_leaves_the_clearance_and_no_shallower_depth_does(kin, objec
             DEFAULT_FINGER_CLEARANCE)
 
 
+@pytest.mark.parametrize('name', ['cylinder', 'prism', 'irregular'])
+@pytest.mark.parametrize('offset', [-0.004, 0.0005, 0.003])
+def test_a_warm_started_depth_search_finds_the_same_crossing(kin, objects, pregrasp_theta0,
+                                                             name, offset):
+    grasped = objects[name]
+    cold = grasp_depth(kin, grasped, pregrasp_theta0 + 0.02)
+    warm = grasp_depth(kin, grasped, pregrasp_theta0 + 0.02, near=cold + offset)
+    assert warm == pytest.approx(cold, abs=1e-11)
+
+
 def test_a_cylinder_across_the_finger_plane_needs_the_spheres_depth(kin, objects):
     """At theta0 = 90 deg the cylinder (along world x) runs along z3: its section is a circle."""
     sphere = grasp_depth(kin, objects['sphere'], 1.0)

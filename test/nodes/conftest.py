@@ -188,3 +188,28 @@ def suite():
             for node in reversed(nodes):
                 node.destroy_node()
             rclpy.try_shutdown(context=harness.context)
+
+
+@pytest.fixture
+def planner_harness(ros_context):
+    """The vehicle_arm_planner and a probe that records its plans and status lines."""
+    from sensor_msgs.msg import JointState
+
+    from umlm_ros.nodes.vehicle_arm_planner import VehicleArmPlannerNode
+
+    node = VehicleArmPlannerNode(context=ros_context)
+    probe = rclpy.create_node('planner_probe', context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    executor.add_node(probe)
+    harness = Harness(ros_context, node, probe, executor)
+    harness.plans, harness.status = [], []
+    probe.create_subscription(JointState, '/umlm/plan', harness.plans.append, LATCHED_LISTENER)
+    probe.create_subscription(String, '/umlm/planner/status',
+                              lambda m: harness.status.append(m.data), LATCHED_LISTENER)
+    try:
+        yield harness
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        node.destroy_node()

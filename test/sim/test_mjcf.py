@@ -185,7 +185,7 @@ def test_total_mass_is_the_system_mass_plus_the_object(params):
 
 def test_objects_have_table_1_sizes(params):
     o = params.objects
-    vertices = pentagonal_prism_vertices(o.prism_side, SceneOptions().prism_length)
+    vertices = pentagonal_prism_vertices(o.prism_side, o.prism_length)
     # Centred on the pentagon's centre: one face down at the inradius, a vertex up.
     inradius = o.prism_side / (2.0 * math.tan(math.pi / 5.0))
     circumradius = o.prism_side / (2.0 * math.sin(math.pi / 5.0))

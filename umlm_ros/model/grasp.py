@@ -249,12 +249,15 @@ def grasp_depth(
     grasped: ConvexObject,
     theta0: float,
     clearance: float = DEFAULT_FINGER_CLEARANCE,
+    near: float | None = None,
 ) -> float:
     """Shallowest depth below O3 (m) at which the open phalanges clear the object by ``clearance``.
 
     The object's centre moves along -y3 from ``DEPTH_SEARCH[0]`` in steps of ``DEPTH_SEARCH[2]``
     until :func:`phalanx_clearance` reaches ``clearance``; scipy's ``brentq`` then refines the
-    crossing to 1e-12 m.
+    crossing to 1e-12 m. With ``near`` (a depth found for a nearby theta0, as the planner's
+    fixed-point iteration has), the search starts there instead: it steps from ``near`` towards
+    the crossing and follows the same crossing, in a few evaluations instead of a scan.
 
     Parameters
     ----------
@@ -280,6 +283,16 @@ def grasp_depth(
         return phalanx_clearance(kinematics, grasped, theta0, depth, boxes) - clearance
 
     first, last, step = DEPTH_SEARCH
+    if near is not None and first < near < last:
+        fine = 0.1 * step
+        low, high = near, near
+        while gap(low) >= 0.0 and low - fine > first:
+            low -= fine
+        while gap(high) < 0.0 and high + fine < last:
+            high += fine
+        low = max(low, high - fine)
+        if gap(low) < 0.0 <= gap(high):
+            return float(brentq(gap, low, high, xtol=1e-12, rtol=1e-15))
     depths = np.arange(first, last + 0.5 * step, step)
     for index, depth in enumerate(depths.tolist()):
         if gap(depth) >= 0.0:

@@ -186,6 +186,10 @@ class TestObjects:
     prism_side: float = _param("m", 0.01, 1.0, "Table 1: 64 mm", "pentagonal prism side")
     prism_mass: float = _param("kg", 0.01, 50.0, "Table 1: 0.95 kg", "pentagonal prism mass")
     irregular_mass: float = _param("kg", 0.01, 50.0, "Table 1: 0.65 kg", "irregular object mass")
+    prism_length: float = _param(
+        "m", 0.01, 1.0, "assumption: the paper gives only the 64 mm side", "prism length")
+    irregular_size: float = _param(
+        "m", 0.01, 1.0, "assumption: the paper gives only 0.65 kg", "irregular object size")
 
 
 @dataclass(frozen=True)

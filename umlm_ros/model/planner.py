@@ -372,7 +372,7 @@ class VehicleArmPlanner:
             theta0 = self._theta0_for_height(height, depth)
             if not low - 0.5 <= theta0 <= high + 0.5:
                 return theta0, depth  # far outside the range: the range check refuses it
-            new_depth = grasp_depth(self.kinematics, grasp, theta0, clearance)
+            new_depth = grasp_depth(self.kinematics, grasp, theta0, clearance, near=depth)
             if abs(new_depth - depth) < _DEPTH_TOLERANCE:
                 return self._theta0_for_height(height, new_depth), new_depth
             depth = new_depth

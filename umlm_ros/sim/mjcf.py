@@ -34,7 +34,6 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 from umlm_ros.model import ModelError, UMLMKinematics, UMLMParameters, load_parameters
@@ -46,6 +45,7 @@ from umlm_ros.sim.objects import (
     OBJECT_NAMES,
     GraspPose,
     ObjectShape,
+    convex_form,
     object_shape,
 )
 
@@ -92,10 +92,10 @@ class SceneOptions:
     finger_clearance: float = DEFAULT_FINGER_CLEARANCE
     """Gap between the open phalanges and the object at the pre-grasp pose, m, for the default
     ``grasp_depth``."""
-    prism_length: float = 0.100
-    """Pentagonal prism length, m (assumption: the paper gives only the 64 mm side)."""
-    irregular_size: float = 0.090
-    """Size of the irregular object, m (assumption: the paper gives only 0.65 kg)."""
+    prism_length: float | None = None
+    """Pentagonal prism length, m; None: the parameter ``objects.prism_length``."""
+    irregular_size: float | None = None
+    """Size of the irregular object, m; None: the parameter ``objects.irregular_size``."""
     irregular_seed: int = 0
     """Seed of the irregular object's random convex hull."""
 
@@ -191,8 +191,12 @@ class SceneOptions:
             raise ValueError(
                 f"object_name = {self.object_name!r} is not one of {', '.join(OBJECT_NAMES)}"
             )
+        for name in ("prism_length", "irregular_size"):
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} = {value!r} must be a finite number > 0")
         positive = (
-            "prism_length", "irregular_size", "motor_torque_limit", "motor_speed_limit",
+            "motor_torque_limit", "motor_speed_limit",
             "motor_kp", "timestep", "bar_linear_density", "slider_mass", "gripper_link_mass",
             "palm_mass", "phalanx_density",
             "finger_link_mass", "vehicle_force_limit", "vehicle_speed_limit", "impratio",
@@ -492,19 +496,10 @@ def grasp_centre(params: UMLMParameters, options: SceneOptions) -> FloatArray:
 def grasped_object(shape: ObjectShape, quat_wxyz: Sequence[float]) -> ConvexObject:
     """Return the model's convex form of the scene's object geom, turned by ``quat_wxyz``.
 
-    The cylinder geom lies along the object frame's x (``zaxis="1 0 0"`` in :func:`_object`).
+    The cylinder geom lies along the object frame's x (``zaxis="1 0 0"`` in :func:`_object`);
+    :func:`umlm_ros.sim.objects.convex_form`.
     """
-    if shape.geom_type == "sphere":
-        grasped = ConvexObject.sphere(2.0 * shape.size[0], shape.name)
-    elif shape.geom_type == "cylinder":
-        grasped = ConvexObject.cylinder(2.0 * shape.size[0], 2.0 * shape.size[1],
-                                        (1.0, 0.0, 0.0), shape.name)
-    else:
-        grasped = ConvexObject.polytope(shape.vertices, shape.name)
-    rotation = np.zeros(9)
-    quat = np.asarray(quat_wxyz, dtype=float)
-    mujoco.mju_quat2Mat(rotation, quat / np.linalg.norm(quat))
-    return grasped.rotated(rotation.reshape(3, 3))
+    return convex_form(shape, quat_wxyz)
 
 
 def default_grasp_depth(params: UMLMParameters, options: SceneOptions) -> float:

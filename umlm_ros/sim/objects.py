@@ -11,7 +11,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+from numpy.typing import ArrayLike
+
 from umlm_ros.model import TestObjects
+from umlm_ros.model.grasp import ConvexObject
 from umlm_ros.model.objects import irregular_vertices, pentagonal_prism_vertices
 from umlm_ros.model.planar import FloatArray
 
@@ -77,9 +81,9 @@ def object_shape(
     name: str,
     objects: TestObjects,
     *,
-    prism_length: float,
-    irregular_size: float,
-    irregular_seed: int,
+    prism_length: float | None = None,
+    irregular_size: float | None = None,
+    irregular_seed: int = 0,
 ) -> ObjectShape:
     """Return the geometry of object ``name`` (one of :data:`OBJECT_NAMES`).
 
@@ -89,10 +93,12 @@ def object_shape(
         ``sphere``, ``cylinder``, ``prism`` or ``irregular``.
     objects : TestObjects
         Diameters, lengths and masses (Table 1, Sec. 6).
-    prism_length : float, m
-        Length of the pentagonal prism (the paper gives only the side, 64 mm).
-    irregular_size : float, m
-        Overall size of the irregular object (the paper gives only its mass).
+    prism_length : float, m, optional
+        Length of the pentagonal prism (the paper gives only the side, 64 mm); default
+        ``objects.prism_length``.
+    irregular_size : float, m, optional
+        Overall size of the irregular object (the paper gives only its mass); default
+        ``objects.irregular_size``.
     irregular_seed : int
         Seed of the irregular object's random vertices.
 
@@ -101,6 +107,8 @@ def object_shape(
     ValueError
         If ``name`` is not a known object.
     """
+    prism_length = objects.prism_length if prism_length is None else prism_length
+    irregular_size = objects.irregular_size if irregular_size is None else irregular_size
     if name == "sphere":
         radius = 0.5 * objects.sphere_diameter
         return ObjectShape(
@@ -128,3 +136,29 @@ def object_shape(
             f"seed {irregular_seed}, radii 0.3-0.5 x {irregular_size * 1e3:.0f} mm",
         )
     raise ValueError(f"object = {name!r} is not one of {', '.join(OBJECT_NAMES)}")
+
+
+def rotation_from_quat_wxyz(quat_wxyz: ArrayLike) -> FloatArray:
+    """Return the 3 x 3 rotation matrix of a quaternion in (w, x, y, z) order (normalised)."""
+    w, x, y, z = np.asarray(quat_wxyz, dtype=float) / np.linalg.norm(quat_wxyz)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def convex_form(shape: ObjectShape, quat_wxyz: ArrayLike = (1.0, 0.0, 0.0, 0.0)) -> ConvexObject:
+    """Return the model's convex form of an object shape, turned by ``quat_wxyz``.
+
+    The one description of an object for the planner's grasp depth and the simulator's
+    placement: the cylinder lies along its frame's x (as the simulator's geom does).
+    """
+    if shape.geom_type == "sphere":
+        grasped = ConvexObject.sphere(2.0 * shape.size[0], shape.name)
+    elif shape.geom_type == "cylinder":
+        grasped = ConvexObject.cylinder(2.0 * shape.size[0], 2.0 * shape.size[1],
+                                        (1.0, 0.0, 0.0), shape.name)
+    else:
+        grasped = ConvexObject.polytope(shape.vertices, shape.name)
+    return grasped.rotated(rotation_from_quat_wxyz(quat_wxyz))
