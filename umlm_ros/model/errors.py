@@ -17,6 +17,14 @@ class CommandError(ModelError):
     """A command cannot be applied (wrong names, lengths, non-finite or senseless values)."""
 
 
+class MeasurementError(ModelError):
+    """A measurement cannot be used.
+
+    Missing or unknown names, wrong lengths, non-finite values, values outside what the
+    mechanism can reach, a pose in the wrong frame.
+    """
+
+
 class ParameterError(ModelError):
     """A parameter is missing, of the wrong type or outside its allowed range."""
 
