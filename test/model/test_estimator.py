@@ -348,6 +348,32 @@ def test_a_cylinder_across_the_finger_plane_acts_as_its_circle(kin, params, preg
     np.testing.assert_allclose(one.contact_distances, two.contact_distances, atol=1e-12)
 
 
+def test_an_oblique_cylinder_touches_a_face_at_its_edge(kin, params, pregrasp_theta0):
+    """A cylinder whose axis leans 20 deg out of the face towards the finger: it touches the
+    proximal face along the face's edge (10 mm off the finger plane), 3.4 mm clear of the
+    face's middle line; the contact is found at that edge."""
+    estimator = GripperForceEstimator(params)
+    sample, _ = grasp_sample(kin, pregrasp_theta0, 0.15, (1.05, 0.0, 0.0), tau1=0.1)
+    origin, x_axis, y_axis, z_axis = estimator.finger_frames(sample.theta0, 0.0)[0]
+    a1 = sample.left_alpha[0]
+    normal = link_direction_derivative(a1)
+    normal = normal[0] * x_axis + normal[1] * y_axis
+    along = link_direction(a1)
+    along = along[0] * x_axis + along[1] * y_axis
+    lean = math.radians(20.0)
+    axis = math.cos(lean) * z_axis + math.sin(lean) * normal
+    across = math.cos(lean) * normal - math.sin(lean) * z_axis  # normal to the axis
+    half_width = 0.5 * estimator.options.phalanx_width
+    edge = (origin + 0.5 * params.finger.l18 * along
+            + 0.5 * estimator.options.phalanx_thickness * normal - half_width * z_axis)
+    radius = 0.5 * params.objects.cylinder_diameter
+    cylinder = ObjectGeometry("cylinder", radius, edge + radius * across, axis)
+    finger = estimator.estimate(sample, cylinder).left
+    assert finger.touching.tolist() == [True, False, False]
+    assert finger.contact_distances[0] == pytest.approx(0.5 * params.finger.l18, rel=1e-6)
+    assert half_width * math.sin(lean) > 10 * estimator.options.contact_tolerance
+
+
 def test_an_object_without_a_shape_or_no_target_falls_back_to_midpoints(kin, params,
                                                                        pregrasp_theta0):
     sample, _ = grasp_sample(kin, pregrasp_theta0, 0.5, (1.2, 0.3, 0.3), tau1=1.0)

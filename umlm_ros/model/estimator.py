@@ -105,13 +105,17 @@ class EstimatorOptions:
     phalanx_thickness : float, m
         Thickness of a phalanx in the finger plane: its inner face lies half of it from the
         link line (hardware_sim's ``SceneOptions.phalanx_thickness``, 10 mm).
+    phalanx_width : float, m
+        Width of a phalanx's face across the finger plane, centred on it (hardware_sim's
+        ``SceneOptions.phalanx_width``, 20 mm): an oblique cylinder touches its edge.
     contact_tolerance : float, m
         Largest gap between a phalanx's face and the object at which the phalanx may touch.
     free_closing_torque : float, N*m
         Motor torque beyond the slider spring's that closes the free fingers (gravity of the
         six-bar's links and bearing losses), counter-clockwise positive like theta1's effort.
-        -0.28 N*m is hardware_sim's, measured over a closing without an object
-        (test/sim/test_estimator_ground_truth.py keeps it).
+        -0.30 N*m is hardware_sim's at the paper's pre-grasp pose (theta1 = 153.8 deg), the
+        median over a closing without an object (test/sim/test_estimator_ground_truth.py
+        keeps it); it depends on the pose (-0.47 N*m at the cylinder's, theta1 = 110 deg).
     slider_stop_margin : float, m
         Slider travel within which the slider counts as on a stop.
     joint_stop_tolerance : float, rad
@@ -124,8 +128,9 @@ class EstimatorOptions:
     contact_model: str = "object"
     object_name: str = "sphere"
     phalanx_thickness: float = 0.010
+    phalanx_width: float = 0.020
     contact_tolerance: float = 1e-4
-    free_closing_torque: float = -0.28
+    free_closing_torque: float = -0.30
     slider_stop_margin: float = 2e-4
     joint_stop_tolerance: float = math.radians(0.5)
     home_theta1: float = math.radians(60.0)
@@ -137,8 +142,8 @@ class EstimatorOptions:
         if self.object_name not in KNOWN_OBJECTS:
             raise ValueError(f"object_name = {self.object_name!r} is not one of "
                              f"{', '.join(KNOWN_OBJECTS)}")
-        for name in ("phalanx_thickness", "contact_tolerance", "slider_stop_margin",
-                     "joint_stop_tolerance"):
+        for name in ("phalanx_thickness", "phalanx_width", "contact_tolerance",
+                     "slider_stop_margin", "joint_stop_tolerance"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} = {value!r} must be a finite number >= 0")
@@ -395,37 +400,37 @@ def finger_balance(
     weight : float
         Weight of the prior row.
     """
-    jacobian_t = np.asarray(jacobian_t, dtype=float)
+    rows = np.asarray(jacobian_t, dtype=float).tolist()
     r = [float(v) for v in input_row]
     s = [float(v) for v in spring_row]
     candidates, stops = list(candidates), list(stops)
     count = len(candidates) + len(stops)
     # Columns: the candidates' forces, the stops' reactions, tau+ and tau-.
-    system = np.zeros((4, count + 2))
-    system[:3, :len(candidates)] = jacobian_t[:, candidates]
-    for column, joint in enumerate(stops, start=len(candidates)):
-        system[joint, column] = -1.0
-    system[:3, count] = [-r[0], -r[1], -r[2]]
-    system[:3, count + 1] = r
-    system[3, count] = weight
-    system[3, count + 1] = -weight
-    solution, _ = nnls(system, np.array([s[0], s[1], s[2], weight * torque_prior]))
+    columns = [[rows[0][i], rows[1][i], rows[2][i]] for i in candidates]
+    for joint in stops:
+        columns.append([0.0, -1.0, 0.0] if joint == 1 else [0.0, 0.0, -1.0])
+    system = [[column[row] for column in columns] + [-r[row], r[row]] for row in range(3)]
+    system.append([0.0] * count + [weight, -weight])
+    solution, _ = nnls(np.array(system), np.array([s[0], s[1], s[2], weight * torque_prior]))
     values = solution.tolist()
-    forces = np.zeros(3)
-    stop_torques = np.zeros(3)
+    forces = [0.0, 0.0, 0.0]
+    stop_torques = [0.0, 0.0, 0.0]
     for column, index in enumerate(candidates):
         forces[index] = values[column]
     for column, joint in enumerate(stops, start=len(candidates)):
         stop_torques[joint] = values[column]
     tau1 = values[count] - values[count + 1]
-    rows = system[:3].tolist()
-    residual = math.sqrt(sum(
-        (sum(a * x for a, x in zip(row, values, strict=True)) - target) ** 2
-        for row, target in zip(rows, s, strict=True)))
+    balance = [-tau1 * r[0] - s[0], -tau1 * r[1] - s[1], -tau1 * r[2] - s[2]]
+    active = []
+    for column, value in zip(columns, values, strict=False):
+        if value > 0.0:
+            active.append(column)
+            for row in range(3):
+                balance[row] += column[row] * value
+    residual = math.sqrt(balance[0] ** 2 + balance[1] ** 2 + balance[2] ** 2)
     # The rows determine tau1 if the active columns and tau1's column are independent.
-    matrix = [[row[c] for row in rows] for c in range(count) if values[c] > 0.0] + [r]
-    determined = _independent(matrix)
-    return FingerBalance(forces, stop_torques, tau1, residual, determined)
+    determined = _independent(active + [r])
+    return FingerBalance(np.array(forces), np.array(stop_torques), tau1, residual, determined)
 
 
 def _independent(vectors: list[list[float]]) -> bool:
@@ -475,6 +480,42 @@ def _circle_intersection(
     ux, uy = ox / separation, oy / separation
     return (c1[0] + along * ux - branch * half_chord * uy,
             c1[1] + along * uy + branch * half_chord * ux)
+
+
+def _closest_on_face(
+    w: tuple[float, float, float], e: tuple[float, float, float],
+    k: tuple[float, float, float], length: float, half_width: float,
+) -> tuple[float, float]:
+    """(s, z) in [0, length] x [-half_width, half_width] that minimise |w + s e + z k|.
+
+    A box-constrained quadratic in two variables: the interior minimum if it lies in the box,
+    else the best of the minima along the four edges.
+    """
+    ee = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
+    kk = k[0] * k[0] + k[1] * k[1] + k[2] * k[2]
+    ek = e[0] * k[0] + e[1] * k[1] + e[2] * k[2]
+    we = w[0] * e[0] + w[1] * e[1] + w[2] * e[2]
+    wk = w[0] * k[0] + w[1] * k[1] + w[2] * k[2]
+    det = ee * kk - ek * ek
+    if det > 1e-12 * max(ee * kk, 1e-30):
+        s = (-we * kk + wk * ek) / det
+        z = (-wk * ee + we * ek) / det
+        if 0.0 <= s <= length and -half_width <= z <= half_width:
+            return s, z
+    best, best_value = (0.0, 0.0), math.inf
+    for edge in range(4):
+        if edge < 2:
+            z = half_width if edge else -half_width
+            s = -(we + z * ek) / ee if ee > 1e-12 else 0.5 * length
+            s = min(max(s, 0.0), length)
+        else:
+            s = length if edge == 3 else 0.0
+            z = -(wk + s * ek) / kk if kk > 1e-12 else 0.0
+            z = min(max(z, -half_width), half_width)
+        value = s * s * ee + z * z * kk + 2.0 * (s * z * ek + s * we + z * wk)
+        if value < best_value:
+            best, best_value = (s, z), value
+    return best
 
 
 class _ScalarChain:
@@ -837,25 +878,30 @@ class GripperForceEstimator:
             ay = tx * y_axis[0] + ty * y_axis[1] + tz * y_axis[2]
             az = tx * z_axis[0] + ty * z_axis[1] + tz * z_axis[2]
         half = 0.5 * self.options.phalanx_thickness
+        half_width = 0.5 * self.options.phalanx_width
         tolerance = self.options.contact_tolerance
         candidates, distances = [], []
         for index, ((bx, by), angle, length) in enumerate(zip(
                 finger.bases, finger.angles, self.lengths, strict=True)):
             ex, ey = -math.cos(angle), -math.sin(angle)
             nx, ny = -ey, ex  # e'(a) = (sin a, -cos a): the inward normal
-            # From the object's centre to the face's start point, and the face's direction.
+            # The face: start point + s e + z k (s along the phalanx, z across the finger
+            # plane), relative to the object's centre; for the cylinder without the
+            # components along its axis.
             wx, wy, wz = bx + half * nx - cx, by + half * ny - cy, -cz
-            if cylinder:  # drop the components along the axis
+            if cylinder:
                 along_w = wx * ax + wy * ay + wz * az
                 along_e = ex * ax + ey * ay
-                wx, wy, wz = wx - along_w * ax, wy - along_w * ay, wz - along_w * az
-                px, py, pz = ex - along_e * ax, ey - along_e * ay, -along_e * az
-            else:  # sphere: the face is wide enough to meet it in the finger plane
-                wz, px, py, pz = 0.0, ex, ey, 0.0
-            squared = px * px + py * py + pz * pz
-            s = -(wx * px + wy * py + wz * pz) / squared if squared > 1e-12 else 0.5 * length
-            s = min(max(s, 0.0), length)
-            vx, vy, vz = wx + s * px, wy + s * py, wz + s * pz
+                w = (wx - along_w * ax, wy - along_w * ay, wz - along_w * az)
+                e = (ex - along_e * ax, ey - along_e * ay, -along_e * az)
+                k = (-az * ax, -az * ay, 1.0 - az * az)
+                s, z = _closest_on_face(w, e, k, length, half_width)
+                vx, vy, vz = (w[0] + s * e[0] + z * k[0], w[1] + s * e[1] + z * k[1],
+                              w[2] + s * e[2] + z * k[2])
+            else:  # sphere: e and k are orthonormal, the two minimisations separate
+                s = min(max(-(wx * ex + wy * ey), 0.0), length)
+                z = min(max(-wz, -half_width), half_width)
+                vx, vy, vz = wx + s * ex, wy + s * ey, wz + z
             gap = math.sqrt(vx * vx + vy * vy + vz * vz) - target.radius
             inward = vx * nx + vy * ny < 0.0  # the object lies on the face's inner side
             if inward and gap <= tolerance:
