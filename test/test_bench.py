@@ -27,3 +27,14 @@ def test_pso_bench_runs_both_optimisers():
     )
     assert "pyswarms GlobalBestPSO" in result.stdout
     assert "wall-time ratio ours / pyswarms" in result.stdout
+
+
+def test_estimator_bench_runs_and_both_routes_agree():
+    result = subprocess.run(
+        [sys.executable, str(BENCH / "estimator.py"), "--samples", "20", "--repeats", "1"],
+        capture_output=True, text=True, timeout=120, check=True,
+    )
+    lines = result.stdout.splitlines()
+    assert any(line.startswith("ratio model functions / fast route:") for line in lines)
+    difference = float(lines[-1].split(":")[1].split()[0])
+    assert difference < 1e-9
