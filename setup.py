@@ -19,6 +19,7 @@ CONSOLE_SCRIPTS = [
     'write_scene = umlm_ros.sim.mjcf:main',
     'render_cycle = umlm_ros.sim.render:main',
     'hardware_sim = umlm_ros.nodes.hardware_sim:main',
+    'force_estimator = umlm_ros.nodes.force_estimator:main',
 ]
 
 setup(

@@ -10,6 +10,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
+from umlm_ros.nodes.force_estimator import ForceEstimator
 from umlm_ros.nodes.hardware_sim import HardwareSim
 
 SPIN_TIMEOUT_S = 10.0
@@ -90,9 +91,9 @@ def parameters(**values):
     return [Parameter(name, value=value) for name, value in values.items()]
 
 
-@pytest.fixture
-def make_sim():
-    """Start a HardwareSim (``make_sim(real_time_factor=0.0, ...)``) on a fresh context."""
+def _node_factory(node_class):
+    """A fixture body: ``make(cli_args=None, **parameters)`` starts ``node_class`` and a probe
+    on one executor of a fresh context; everything is shut down after the test."""
     made = []
 
     def make(cli_args=None, **values):
@@ -101,8 +102,8 @@ def make_sim():
         executor = SingleThreadedExecutor(context=context)
         node = probe = None
         try:
-            node = HardwareSim(context=context, parameter_overrides=parameters(**values),
-                               cli_args=cli_args)
+            node = node_class(context=context, parameter_overrides=parameters(**values),
+                              cli_args=cli_args)
             probe = rclpy.create_node('probe', context=context)
             executor.add_node(node)
             executor.add_node(probe)
@@ -125,6 +126,18 @@ def make_sim():
             harness.probe.destroy_node()
             harness.node.destroy_node()
             rclpy.try_shutdown(context=harness.context)
+
+
+@pytest.fixture
+def make_sim():
+    """Start a HardwareSim (``make_sim(real_time_factor=0.0, ...)``) on a fresh context."""
+    yield from _node_factory(HardwareSim)
+
+
+@pytest.fixture
+def make_estimator():
+    """Start a ForceEstimator (``make_estimator(contact_model='midpoint', ...)``)."""
+    yield from _node_factory(ForceEstimator)
 
 
 @pytest.fixture

@@ -13,10 +13,12 @@ from umlm_ros.nodes.conversions import (
     MotorCommand,
     clock_message,
     joint_state_arrays,
+    joint_state_by_name,
     joint_state_message,
     motor_command_from_joint_state,
     motor_command_message,
     odometry_message,
+    pose_from_message,
     pose_stamped_message,
     quat_wxyz_of,
     quat_wxyz_to_xyzw,
@@ -27,7 +29,7 @@ from umlm_ros.nodes.conversions import (
     vehicle_speed_from_twist,
     wrench_stamped_message,
 )
-from umlm_ros.nodes.errors import CommandError
+from umlm_ros.nodes.errors import CommandError, MeasurementError
 
 
 def test_quaternion_order_is_reordered_at_the_boundary():
@@ -105,3 +107,52 @@ def test_twist_gives_linear_x_and_names_what_the_vehicle_ignores():
     msg.linear.x = math.inf
     with pytest.raises(CommandError, match='linear.x = inf'):
         vehicle_speed_from_twist(msg)
+
+
+def test_joint_state_by_name_reads_the_fields_asked_for():
+    msg = joint_state_message(1, ['slider', 'theta1'], [0.01, 2.0], [0.0, 0.3], [-170.0, -12.0])
+    fields = joint_state_by_name(msg, ['theta1', 'slider'])
+    assert fields == {'position': {'slider': 0.01, 'theta1': 2.0},
+                      'effort': {'slider': -170.0, 'theta1': -12.0}}
+    msg.velocity = []  # a field not asked for may be empty
+    assert joint_state_by_name(msg, ['theta1', 'slider'])['position']['theta1'] == 2.0
+
+
+@pytest.mark.parametrize(('edit', 'match'), [
+    ({'name': []}, 'name is empty'),
+    ({'name': ['slider', 'wrist']}, "unknown joint\\(s\\) 'wrist'"),
+    ({'name': ['slider', 'slider']}, "repeats 'slider'"),
+    ({'position': [0.01]}, 'position has 1 values for 2 names'),
+    ({'effort': [0.0, 0.0, 0.0]}, 'effort has 3 values for 2 names'),
+    ({'velocity': [0.0]}, 'velocity has 1 values for 2 names'),
+    ({'position': [0.01, math.nan]}, 'position of theta1 = nan'),
+    ({'effort': [-math.inf, 0.0]}, 'effort of slider = -inf'),
+])
+def test_joint_state_by_name_refuses_a_bad_message_naming_the_field(edit, match):
+    msg = joint_state_message(1, ['slider', 'theta1'], [0.01, 2.0], [0.0, 0.3], [-170.0, -12.0])
+    for key, value in edit.items():
+        setattr(msg, key, value)
+    with pytest.raises(MeasurementError, match=match):
+        joint_state_by_name(msg, ['theta1', 'slider'])
+
+
+def test_joint_state_by_name_names_the_missing_joints():
+    msg = joint_state_message(1, ['theta1'], [2.0], [0.0], [-12.0])
+    with pytest.raises(MeasurementError, match="lacks 'slider'"):
+        joint_state_by_name(msg, ['theta1', 'slider'])
+
+
+def test_pose_from_message_checks_frame_and_values():
+    c = s = math.sqrt(0.5)
+    msg = pose_stamped_message(3, 'world', [1.0, 2.0, 3.0], [c, 0.0, 0.0, s])
+    position, quat_wxyz = pose_from_message(msg, 'world')
+    assert np.allclose(position, [1.0, 2.0, 3.0]) and np.allclose(quat_wxyz, [c, 0, 0, s])
+    with pytest.raises(MeasurementError, match="frame_id = 'map': expected 'world'"):
+        pose_from_message(pose_stamped_message(3, 'map', [0, 0, 0], [1, 0, 0, 0]), 'world')
+    msg.pose.orientation.z = math.nan
+    with pytest.raises(MeasurementError, match='orientation .* is not finite'):
+        pose_from_message(msg, 'world')
+    zero = pose_stamped_message(3, 'world', [0, 0, 0], [1, 0, 0, 0])
+    zero.pose.orientation.w = 0.0
+    with pytest.raises(MeasurementError, match='zero length'):
+        pose_from_message(zero, 'world')

@@ -24,7 +24,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from umlm_ros.model.commands import MotorCommand
-from umlm_ros.nodes.errors import CommandError
+from umlm_ros.nodes.errors import CommandError, MeasurementError
 
 NS_PER_S = 1_000_000_000
 
@@ -146,6 +146,74 @@ def joint_state_arrays(msg: JointState) -> dict[str, tuple[float, float, float]]
         name: (float(p), float(v), float(e))
         for name, p, v, e in zip(msg.name, msg.position, msg.velocity, msg.effort, strict=True)
     }
+
+
+def joint_state_by_name(
+    msg: JointState,
+    expected: Sequence[str],
+    fields: Sequence[str] = ("position", "effort"),
+) -> dict[str, dict[str, float]]:
+    """Read a complete ``JointState``: ``{field: {name: value}}`` for each of ``fields``.
+
+    The names must be exactly ``expected`` (any order, each once). Each of ``fields`` must hold
+    one finite value per name; a field not asked for may be empty (as ``JointState`` allows)
+    or hold one value per name.
+
+    Raises
+    ------
+    MeasurementError
+        Naming the field and the value: no names, unknown, repeated or missing names, a field
+        of the wrong length, a NaN or infinite value. Nothing of a refused message is used.
+    """
+    names = [str(name) for name in msg.name]
+    if not names:
+        raise MeasurementError("joint_states name is empty (expected "
+                               f"{len(expected)} names: {' '.join(expected)})")
+    repeated = sorted({name for name in names if names.count(name) > 1})
+    if repeated:
+        raise MeasurementError(f"joint_states name repeats {', '.join(map(repr, repeated))}")
+    unknown = [name for name in names if name not in expected]
+    if unknown:
+        raise MeasurementError(f"joint_states name has unknown joint(s) "
+                               f"{', '.join(map(repr, unknown))}")
+    missing = [name for name in expected if name not in names]
+    if missing:
+        raise MeasurementError(f"joint_states name lacks {', '.join(map(repr, missing))}")
+    count = len(names)
+    for field in ("position", "velocity", "effort"):
+        size = len(getattr(msg, field))
+        if size != count and (field in fields or size != 0):
+            raise MeasurementError(f"joint_states {field} has {size} values for {count} names")
+    out: dict[str, dict[str, float]] = {}
+    for field in fields:
+        values = dict(zip(names, (float(v) for v in getattr(msg, field)), strict=True))
+        for name, value in values.items():
+            if not math.isfinite(value):
+                raise MeasurementError(f"joint_states {field} of {name} = {value!r} is not "
+                                       "finite")
+        out[field] = values
+    return out
+
+
+def pose_from_message(msg: PoseStamped, frame_id: str) -> tuple[np.ndarray, np.ndarray]:
+    """Return the position (m) and ``quat_wxyz`` of a ``PoseStamped`` in ``frame_id``.
+
+    Raises
+    ------
+    MeasurementError
+        For another frame, a NaN or infinite value, or a quaternion of zero length.
+    """
+    if msg.header.frame_id != frame_id:
+        raise MeasurementError(f"header.frame_id = {msg.header.frame_id!r}: expected "
+                               f"{frame_id!r}")
+    position = vector_of(msg.pose.position)
+    quat_wxyz = quat_wxyz_of(msg.pose.orientation)
+    for name, values in (("pose.position", position), ("pose.orientation", quat_wxyz)):
+        if not np.all(np.isfinite(values)):
+            raise MeasurementError(f"{name} = {values.tolist()} is not finite")
+    if not float(np.linalg.norm(quat_wxyz)) > 1e-9:
+        raise MeasurementError("pose.orientation has zero length")
+    return position, quat_wxyz
 
 
 def pose_stamped_message(

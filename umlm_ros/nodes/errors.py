@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from umlm_ros.model.errors import CommandError
+from umlm_ros.model.errors import CommandError, MeasurementError
 
-__all__ = ["CommandError", "ConfigurationError", "NodeError"]
+__all__ = ["CommandError", "ConfigurationError", "MeasurementError", "NodeError"]
 
 
 class NodeError(RuntimeError):

@@ -1,0 +1,402 @@
+"""The gripper force estimator: ``ros2 run umlm_ros force_estimator``.
+
+Each phalanx's contact force, estimated from the joint states alone (the motor torque, the
+slider spring, the finger springs' deflections) and, for ``object`` contacts, the target's
+pose: the maths is :class:`~umlm_ros.model.estimator.GripperForceEstimator`
+(docs/model.md, "Force estimator"); this node only reads the messages, calls it and publishes.
+Default namespace ``/umlm``; every name is relative except ``/diagnostics``, so
+``--ros-args -r __ns:=/other`` moves the whole interface (docs/interfaces.md, section
+``force_estimator``).
+
+One estimate per ``joint_states`` message, published at once with that message's stamp: a
+replay of the same ``joint_states`` and ``target_pose`` gives the same estimates. The phase
+(``phase``) is not read: what the motor observes is decided from the measured slider travel.
+
+Parameters: the node's own (:data:`PARAMETERS`) and every UMLM parameter of the packaged
+``config/umlm.yaml``, declared read-only from the model's schema
+(:func:`~umlm_ros.nodes.parameters.declare_umlm_parameters`), so ``--params-file`` works. The
+node follows ``use_sim_time`` as every node does (rclpy declares it); it needs no clock of its
+own: estimates and diagnostics carry the stamp of the joint state they describe.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import sys
+import time
+from collections.abc import Callable
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from umlm_ros.model import ModelError
+from umlm_ros.model.estimator import (
+    CONTACT_MODELS,
+    FROM_MOTOR,
+    FROM_SPRINGS,
+    HELD,
+    JOINT_NAMES,
+    KNOWN_OBJECTS,
+    OPEN,
+    PHALANX_FRAMES,
+    SHAPED_OBJECTS,
+    SIDES,
+    EstimatorOptions,
+    ForceEstimate,
+    GripperForceEstimator,
+    JointSample,
+    ObjectGeometry,
+)
+from umlm_ros.nodes.conversions import (
+    joint_state_by_name,
+    pose_from_message,
+    stamp_ns_of,
+    time_message,
+    wrench_stamped_message,
+)
+from umlm_ros.nodes.errors import CommandError, ConfigurationError, MeasurementError
+from umlm_ros.nodes.parameters import (
+    NodeParameter,
+    declare,
+    declare_umlm_parameters,
+    report_unused_overrides,
+)
+
+NODE_NAME = "force_estimator"
+DEFAULT_NAMESPACE = "/umlm"
+
+# Topic names (relative except /diagnostics), docs/interfaces.md.
+JOINT_STATES_TOPIC = "joint_states"
+TARGET_POSE_TOPIC = "target_pose"
+ESTIMATED_WRENCH_TOPIC = "estimated_wrench/{name}"  # name: left_1 ... right_3
+GRASP_UNIFORMITY_TOPIC = "grasp_uniformity"
+DIAGNOSTICS_TOPIC = "/diagnostics"
+
+WORLD_FRAME = "world"
+WRENCH_NAMES = tuple(f"{side}_{index}" for side in SIDES for index in (1, 2, 3))
+"""Topic suffixes, in :data:`~umlm_ros.model.estimator.PHALANX_FRAMES` order."""
+QOS_DEPTH = 10
+WARNING_PERIOD_S = 2.0  # throttle of the bad-input warnings, per topic, s (wall clock)
+
+PARAMETERS: dict[str, NodeParameter] = {
+    item.name: item
+    for item in (
+        NodeParameter(
+            "contact_model", "object",
+            "where the phalanges touch: object (the object's shape at target_pose) or "
+            "midpoint (each phalanx's middle)",
+            constraints=f"one of {', '.join(CONTACT_MODELS)}",
+        ),
+        NodeParameter(
+            "object", "sphere",
+            "grasped object, as hardware_sim's; object contacts know the sphere and the "
+            "cylinder, the others get midpoint contacts",
+            constraints=f"one of {', '.join(KNOWN_OBJECTS)}",
+        ),
+        NodeParameter(
+            "phalanx_thickness", EstimatorOptions.phalanx_thickness,
+            "phalanx thickness in the finger plane (its face lies half of it from the link "
+            "line; hardware_sim's is 10 mm)", unit="m", low=0.0, high=0.05,
+        ),
+        NodeParameter(
+            "phalanx_width", EstimatorOptions.phalanx_width,
+            "phalanx face width across the finger plane (hardware_sim's is 20 mm)", unit="m",
+            low=0.001, high=0.1,
+        ),
+        NodeParameter(
+            "contact_tolerance", EstimatorOptions.contact_tolerance,
+            "largest gap between a phalanx face and the object at which it may touch",
+            unit="m", low=0.0, high=0.01,
+        ),
+        NodeParameter(
+            "free_closing_torque", EstimatorOptions.free_closing_torque,
+            "motor torque beyond the slider spring's that closes the free fingers (gravity "
+            "of the six-bar, bearing losses), counter-clockwise positive; hardware_sim's is "
+            "-0.30 N*m at the paper's pre-grasp pose, -0.47 N*m at the cylinder's",
+            unit="N*m", low=-10.0, high=10.0,
+        ),
+        NodeParameter(
+            "slider_stop_margin", EstimatorOptions.slider_stop_margin,
+            "slider travel within which the slider counts as on a stop", unit="m",
+            low=0.0, high=0.005,
+        ),
+        NodeParameter(
+            "joint_stop_tolerance", EstimatorOptions.joint_stop_tolerance,
+            "alpha2 or alpha3 at or below which the joint rests on its stop", unit="rad",
+            low=0.0, high=0.1,
+        ),
+        NodeParameter(
+            "home_theta1", EstimatorOptions.home_theta1,
+            "motor angle at which every phalanx frame is parallel to the world "
+            "(hardware_sim's initial configuration, 60 deg)", unit="rad",
+            low=0.0, high=2.0 * math.pi,
+        ),
+        NodeParameter(
+            "diagnostics_period", 1.0,
+            "longest time between two /diagnostics messages, in joint-state stamp time (a "
+            "change of a status is published at once)", unit="s", low=0.01, high=60.0,
+        ),
+    )
+}
+
+_SOURCE_TEXT = {
+    FROM_SPRINGS: "input torque from the spring deflections",
+    FROM_MOTOR: "input torque from the motor (slider travelling)",
+    OPEN: "gripper open (slider on its left stop): input torque taken as 0",
+}
+
+
+class ForceEstimator(Node):
+    """Contact forces of both fingers from ``joint_states`` (and ``target_pose``).
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``cli_args``,
+        ``parameter_overrides``, ...). ``namespace`` defaults to ``/umlm``.
+
+    Raises
+    ------
+    ConfigurationError
+        If a parameter is refused; the message names it and gives the allowed values.
+    """
+
+    def __init__(self, **kwargs: object) -> None:
+        kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
+        super().__init__(NODE_NAME, **kwargs)
+        self.rejected: collections.Counter[str] = collections.Counter()
+        self.estimates = 0
+        self._last_warning: dict[str, tuple[float, int]] = {}
+        try:
+            self.params = declare_umlm_parameters(self)
+            self.options, self.diagnostics_period = self._read_parameters()
+            self.estimator = GripperForceEstimator(self.params, self.options)
+        except ConfigurationError:
+            self.destroy_node()
+            raise
+        except ModelError as error:
+            self.destroy_node()
+            raise ConfigurationError(f"the UMLM parameters are refused: {error}") from error
+        self.target: ObjectGeometry | None = None
+        self.last_estimate: ForceEstimate | None = None
+        self._held_since: list[int | None] = [None, None]
+        self._last_diagnostics: tuple[int, tuple] | None = None
+
+        qos = QoSProfile(depth=QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+        self._wrench_pubs = [
+            self.create_publisher(WrenchStamped, ESTIMATED_WRENCH_TOPIC.format(name=name), qos)
+            for name in WRENCH_NAMES
+        ]
+        self._wrench_msgs = [WrenchStamped() for _ in WRENCH_NAMES]
+        self._uniformity_pub = self.create_publisher(Float64, GRASP_UNIFORMITY_TOPIC, qos)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos)
+        self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_states, qos)
+        self.create_subscription(PoseStamped, TARGET_POSE_TOPIC, self._on_target_pose, qos)
+        self.get_logger().info(
+            f"estimating with {self._contact_text()}, gripper group "
+            f"{self.params.gripper_group!r}, free-closing torque "
+            f"{self.options.free_closing_torque:g} N*m")
+
+    # ------------------------------------------------------------------ start-up
+    def _read_parameters(self) -> tuple[EstimatorOptions, float]:
+        values = {name: declare(self, spec) for name, spec in PARAMETERS.items()}
+        if values["contact_model"] not in CONTACT_MODELS:
+            raise PARAMETERS["contact_model"].refused(values["contact_model"])
+        if values["object"] not in KNOWN_OBJECTS:
+            raise PARAMETERS["object"].refused(values["object"])
+        options = EstimatorOptions(
+            contact_model=values["contact_model"],
+            object_name=values["object"],
+            phalanx_thickness=values["phalanx_thickness"],
+            phalanx_width=values["phalanx_width"],
+            contact_tolerance=values["contact_tolerance"],
+            free_closing_torque=values["free_closing_torque"],
+            slider_stop_margin=values["slider_stop_margin"],
+            joint_stop_tolerance=values["joint_stop_tolerance"],
+            home_theta1=values["home_theta1"],
+        )
+        if options.contact_model == "object" and not options.shaped:
+            self.get_logger().warning(
+                f"object {options.object_name!r} has no contact shape (object contacts know "
+                f"{', '.join(SHAPED_OBJECTS)}): using midpoint contacts")
+        return options, float(values["diagnostics_period"])
+
+    def _contact_text(self) -> str:
+        if self.options.shaped:
+            return f"object contacts ({self.options.object_name} at {TARGET_POSE_TOPIC})"
+        return "midpoint contacts"
+
+    # ------------------------------------------------------------------ bad input
+    def _warn(self, kind: str, text: str) -> None:
+        """Log a warning throttled per ``kind``; the next one says how many were suppressed."""
+        now = time.monotonic()
+        last, suppressed = self._last_warning.get(kind, (-math.inf, 0))
+        if now - last < WARNING_PERIOD_S:
+            self._last_warning[kind] = (last, suppressed + 1)
+            return
+        if suppressed:
+            text += f" ({suppressed} similar warnings suppressed)"
+        self._last_warning[kind] = (now, 0)
+        self.get_logger().warning(text)
+
+    def _parse_or_drop(self, topic: str, parse: Callable, msg: object) -> object:
+        """Return ``parse(msg)``, or None after a throttled warning if the message is bad.
+
+        Nothing escapes an executor callback: an unexpected error drops the message too.
+        """
+        try:
+            return parse(msg)
+        except (MeasurementError, CommandError) as error:
+            reason = str(error)
+        except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
+            reason = f"unreadable ({error!r})"
+        self.rejected[topic] += 1
+        self._warn(topic, f"{topic} dropped: {reason}")
+        return None
+
+    # ------------------------------------------------------------------ callbacks
+    def _read_target(self, msg: PoseStamped) -> ObjectGeometry:
+        position, quat_wxyz = pose_from_message(msg, WORLD_FRAME)
+        name = self.options.object_name if self.options.shaped else "sphere"
+        return ObjectGeometry.from_pose(name, self.params.objects, position, quat_wxyz)
+
+    def _on_target_pose(self, msg: PoseStamped) -> None:
+        target = self._parse_or_drop(TARGET_POSE_TOPIC, self._read_target, msg)
+        if target is not None:
+            self.target = target
+
+    def _estimate(self, msg: JointState) -> ForceEstimate:
+        fields = joint_state_by_name(msg, JOINT_NAMES)
+        sample = JointSample.from_joints(fields["position"], fields["effort"])
+        return self.estimator.estimate(sample, self.target)
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        estimate = self._parse_or_drop(JOINT_STATES_TOPIC, self._estimate, msg)
+        if estimate is None:
+            return
+        stamp = stamp_ns_of(msg.header.stamp)
+        try:
+            self._publish(estimate, msg)
+            self._diagnose(estimate, stamp)
+        except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
+            self.get_logger().error(f"publishing the estimate failed: {error!r}")
+            return
+        self.estimates += 1
+        self.last_estimate = estimate
+
+    # ------------------------------------------------------------------ output
+    def _publish(self, estimate: ForceEstimate, source: JointState) -> None:
+        force, torque = self.estimator.wrenches(estimate)
+        stamp = stamp_ns_of(source.header.stamp)
+        for row, (frame, publisher, msg) in enumerate(zip(
+                PHALANX_FRAMES, self._wrench_pubs, self._wrench_msgs, strict=True)):
+            publisher.publish(wrench_stamped_message(stamp, frame, force[row], torque[row], msg))
+        self._uniformity_pub.publish(Float64(data=float(estimate.uniformity)))
+
+    def _finger_status(self, side: int, estimate: ForceEstimate, stamp: int) -> DiagnosticStatus:
+        finger = estimate.fingers[side]
+        source = finger.input_torque_source
+        if source == HELD:
+            if self._held_since[side] is None:
+                self._held_since[side] = stamp
+            level = DiagnosticStatus.WARN
+            message = (
+                f"holding: input torque held at {finger.input_torque:.3f} N*m since "
+                f"{self._held_since[side] / 1e9:.3f} s (slider on its right stop: the motor "
+                "no longer observes it); forces follow the spring deflections")
+        else:
+            self._held_since[side] = None
+            level = DiagnosticStatus.OK
+            message = _SOURCE_TEXT[source]
+        if not finger.balanced:
+            level = DiagnosticStatus.WARN
+            message += ("; the balance does not close (balance_residual_Nm): wrong contacts? "
+                        f"check {TARGET_POSE_TOPIC}")
+        values = {
+            "input_torque_Nm": f"{finger.input_torque:.4f}",
+            "input_torque_source": source,
+            "touching": " ".join("1" if t else "0" for t in finger.touching),
+            **{f"force_{part}_N": f"{force:.3f}" for part, force in zip(
+                ("proximal", "middle", "distal"), finger.forces, strict=True)},
+            "balance_residual_Nm": f"{finger.residual:.4f}",
+        }
+        return _status(level, f"{NODE_NAME}: {SIDES[side]} finger", message, values)
+
+    def _estimator_status(self, estimate: ForceEstimate) -> DiagnosticStatus:
+        level, message = DiagnosticStatus.OK, self._contact_text()
+        if self.options.contact_model == "object" and estimate.contact_model == "midpoint":
+            level = DiagnosticStatus.WARN
+            message = (f"midpoint contacts: no {TARGET_POSE_TOPIC} received yet"
+                       if self.options.shaped else
+                       f"midpoint contacts: {self.options.object_name} has no contact shape")
+        motor = estimate.motor_input_torque
+        values = {
+            "contact_model": estimate.contact_model,
+            "slider_state": estimate.slider_state,
+            "motor_input_torque_Nm": "not observable" if motor is None else f"{motor:.4f}",
+            "grasp_uniformity": f"{estimate.uniformity:.4f}",
+            "estimates": str(self.estimates + 1),
+            **{f"dropped_{topic}": str(count) for topic, count in sorted(self.rejected.items())},
+        }
+        return _status(level, f"{NODE_NAME}: estimator", message, values)
+
+    def _diagnose(self, estimate: ForceEstimate, stamp: int) -> None:
+        """Publish /diagnostics when a status changes, else every ``diagnostics_period``."""
+        statuses = [self._estimator_status(estimate)] + [
+            self._finger_status(side, estimate, stamp) for side in (0, 1)]
+        key = tuple((status.level, status.message) for status in statuses)
+        last = self._last_diagnostics
+        period_ns = round(self.diagnostics_period * 1e9)
+        if last is not None and key == last[1] and 0 <= stamp - last[0] < period_ns:
+            return
+        array = DiagnosticArray()
+        time_message(max(stamp, 0), array.header.stamp)
+        array.status = statuses
+        self._diagnostics_pub.publish(array)
+        self._last_diagnostics = (stamp, key)
+
+
+def _status(level: bytes, name: str, message: str, values: dict[str, str]) -> DiagnosticStatus:
+    return DiagnosticStatus(level=level, name=name, message=message, hardware_id="umlm",
+                            values=[KeyValue(key=k, value=v) for k, v in values.items()])
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the node until SIGINT or SIGTERM; return the exit code.
+
+    0 on a signal, 2 for a refused parameter (one line naming it). Shuts down like
+    demo_nodes_py's talker: rclpy's own signal handlers (SIGINT and SIGTERM) shut the context
+    down, ``spin`` returns through ``ExternalShutdownException`` or ``KeyboardInterrupt``; the
+    node has no thread of its own to stop first.
+    """
+    rclpy.init(args=args)
+    logger = rclpy.logging.get_logger(NODE_NAME)
+    node = None
+    code = 0
+    try:
+        node = ForceEstimator()
+        report_unused_overrides([node], node.get_logger())
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ConfigurationError as error:
+        logger.fatal(str(error))
+        code = 2
+    finally:
+        if node is not None:
+            logger.info(f"{node.estimates} estimates; dropped {dict(node.rejected) or 'none'}")
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
