@@ -5,13 +5,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import rclpy
+from conftest import Harness
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from umlm_ros.model import UMLMKinematics, load_parameters
+from umlm_ros.model.commands import MotorCommand
 from umlm_ros.model.estimator import (
     JOINT_NAMES,
     PHALANX_FRAMES,
@@ -24,13 +28,16 @@ from umlm_ros.model.gripper import link_direction, link_direction_derivative
 from umlm_ros.model.kinetostatics import slider_start_torque
 from umlm_ros.nodes import force_estimator
 from umlm_ros.nodes.conversions import (
+    joint_state_arrays,
     joint_state_message,
+    motor_command_message,
     pose_stamped_message,
     stamp_ns_of,
     vector_of,
 )
 from umlm_ros.nodes.errors import ConfigurationError
 from umlm_ros.nodes.force_estimator import PARAMETERS, WRENCH_NAMES, ForceEstimator
+from umlm_ros.nodes.hardware_sim import HardwareSim
 
 PARAMS = load_parameters()
 KIN = UMLMKinematics(PARAMS)
@@ -382,3 +389,50 @@ def test_the_target_is_read_as_the_model_expects():
                                         [math.sqrt(0.5), 0, 0, math.sqrt(0.5)])
     np.testing.assert_allclose(vector_of(msg.pose.position), geometry.centre)
     np.testing.assert_allclose(geometry.axis, [0.0, 1.0, 0.0], atol=1e-12)
+
+
+def test_beside_hardware_sim_the_estimate_tracks_the_simulated_contact_wrench(ros_context):
+    """Both nodes on one executor, target_pose remapped to the simulator's object pose: during
+    the sphere's grasp the estimated wrench on the left proximal phalanx follows
+    sim/contact_wrench of the same stamp (the same quantity in the same frame)."""
+    sim = HardwareSim(context=ros_context,
+                      parameter_overrides=[Parameter('real_time_factor', value=0.0)])
+    estimator = ForceEstimator(context=ros_context,
+                               cli_args=['--ros-args', '-r', 'target_pose:=sim/object_pose'])
+    probe = rclpy.create_node('probe', context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    try:
+        for node in (sim, estimator, probe):
+            executor.add_node(node)
+        harness = Harness(ros_context, estimator, probe, executor)
+        estimated = harness.listen(WrenchStamped, '/umlm/estimated_wrench/left_1')
+        simulated = harness.listen(WrenchStamped, '/umlm/sim/contact_wrench/left_1')
+        pregrasp = math.radians(153.8)
+        commands = harness.publish(JointState, '/umlm/motor_command', motor_command_message(
+            MotorCommand(position=pregrasp, velocity=0.5)))
+        harness.wait_for_message(
+            JointState, '/umlm/joint_states',
+            lambda msg: abs(joint_state_arrays(msg)['theta1'][0] - pregrasp) < 0.01,
+            timeout=30.0)
+        assert estimator.target is not None
+        commands.publish(motor_command_message(
+            MotorCommand(position=math.radians(96.0), velocity=0.3)))
+
+        def pressing(messages):
+            normal = estimator.estimator.normals[0]
+            return {stamp_ns_of(m.header.stamp): -float(vector_of(m.wrench.force) @ normal)
+                    for m in messages}
+
+        def compared():
+            ours, theirs = pressing(estimated), pressing(simulated)
+            return [(ours[stamp], theirs[stamp]) for stamp in set(ours) & set(theirs)
+                    if theirs[stamp] > 10.0]
+
+        assert harness.spin_until(lambda: len(compared()) >= 20, timeout=60.0)
+        errors = [abs(ours - theirs) / theirs for ours, theirs in compared()]
+        assert np.median(errors) < 0.2, np.median(errors)
+        assert estimated[-1].header.frame_id == simulated[-1].header.frame_id
+    finally:
+        executor.shutdown()
+        for node in (probe, estimator, sim):
+            node.destroy_node()
