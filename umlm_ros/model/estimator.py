@@ -38,9 +38,10 @@ physics is the finger kinetostatics of :mod:`umlm_ros.model.kinetostatics` (docs
 
 :class:`GripperForceEstimator` keeps the one piece of state, the last observable tau1 of each
 finger, so a replay of the same joint states and targets gives the same estimates.
-The single-sample path evaluates the chain in scalar closed form (:class:`_ScalarChain`,
-about 20 times faster than the vectorised model functions on one sample; ``bench/estimator.py``);
-``fast=False`` evaluates it with the model functions instead, and the tests hold both equal.
+The single-sample path evaluates the chain in scalar closed form (:class:`_ScalarChain`); a whole
+estimate then takes about a fifth of the time it takes with the vectorised model functions on
+one sample (``bench/estimator.py``). ``fast=False`` evaluates the chain with the model functions
+instead, and the tests hold both equal.
 """
 
 from __future__ import annotations
@@ -704,11 +705,11 @@ class GripperForceEstimator:
     def finger_frames(self, theta0: float, vehicle_x: float) -> list[tuple[np.ndarray, ...]]:
         """World origin (MCP joint) and axes (x, y, z) of the left and right finger frames, m.
 
-        O1 has its origin at joint A, h_base above the vehicle origin (vehicle_x along world x)
-        and x_ofs + ... behind it as in :mod:`umlm_ros.sim.assembly`; O3 lies on the arm at
-        l8 + l6 + l9 from G (constant, docs/model.md) and l5 towards the slider side. x3 is
-        world -y, y3 the arm's normal in the x-z plane; the right finger's frame is O3 turned
-        by pi about y3.
+        The frames of :mod:`umlm_ros.sim.assembly`: O1 has its origin at joint A, h_base above
+        the ground and l1 - x_ofs ahead of the vehicle origin (at vehicle_x on world x), its
+        y axis up; O3 lies on the arm at l8 + l6 + l9 from G (constant, docs/model.md) and l5
+        towards the slider side. x3 is world -y, y3 the arm's normal in the x-z plane; the
+        right finger's frame is O3 turned by pi about y3.
         """
         arm, vehicle = self.params.arm, self.params.vehicle
         s0, c0 = math.sin(theta0), math.cos(theta0)
