@@ -21,6 +21,7 @@ CONSOLE_SCRIPTS = [
     'hardware_sim = umlm_ros.nodes.hardware_sim:main',
     'phase_manager = umlm_ros.nodes.phase_manager:main',
     'vehicle_arm_planner = umlm_ros.nodes.vehicle_arm_planner:main',
+    'force_estimator = umlm_ros.nodes.force_estimator:main',
 ]
 
 setup(
