@@ -1,5 +1,6 @@
 # Development entry points. Every target bootstraps $(VENV) first if it is missing or stale.
-#   make demo   write the kinematics report to build/demo
+#   make demo   one loading cycle of the composed suite in the simulator (loading_cycle)
+#   make report the kinematics report (Fig. 3b from the model) to build/report
 #   make test   lint, then the whole pytest suite (what .ci/run does); one verdict everywhere:
 #               property tests run a fixed, derandomized set of examples
 #   make test-thorough  the same suite, property tests with 5000 random examples each (opt-in)
@@ -21,7 +22,7 @@ PIP_FILTER := grep -v 'is ignored: it is neither a file nor a directory' || true
 LINT_PATHS := $(wildcard umlm_ros test bench setup.py)
 BENCH_CMD ?= $(PY) -m bench
 
-.PHONY: venv demo test test-thorough lint bench clean distclean
+.PHONY: venv demo report test test-thorough lint bench clean distclean
 
 venv: $(STAMP)
 
@@ -39,7 +40,10 @@ $(STAMP): $(REQUIREMENTS) setup.py setup.cfg
 	touch $@
 
 demo: $(STAMP)
-	$(PY) -m umlm_ros.tools.kinematics_report --output-dir build/demo
+	$(PY) -m umlm_ros.tools.loading_cycle --object sphere --gripper-group B
+
+report: $(STAMP)
+	$(PY) -m umlm_ros.tools.kinematics_report --output-dir build/report
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check $(LINT_PATHS)

@@ -22,6 +22,8 @@ CONSOLE_SCRIPTS = [
     'phase_manager = umlm_ros.nodes.phase_manager:main',
     'vehicle_arm_planner = umlm_ros.nodes.vehicle_arm_planner:main',
     'force_estimator = umlm_ros.nodes.force_estimator:main',
+    'bringup = umlm_ros.nodes.bringup:main',
+    'loading_cycle = umlm_ros.tools.loading_cycle:main',
 ]
 
 setup(

@@ -1,4 +1,4 @@
-"""The kinematics_report tool (what `make demo` runs)."""
+"""The kinematics_report tool (what `make report` runs)."""
 
 import csv
 import math

@@ -198,6 +198,11 @@ class HardwareSim(Node):
     def __init__(self, *, autostart: bool = True, **kwargs: object) -> None:
         kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
         super().__init__(NODE_NAME, **kwargs)
+        if self.get_parameter("use_sim_time").value:
+            # The simulator is the clock: it paces itself and must never wait for its own
+            # /clock (in bringup a global use_sim_time:=true reaches every node).
+            self.set_parameters([Parameter("use_sim_time", value=False)])
+            self.get_logger().info("use_sim_time ignored: hardware_sim publishes /clock")
         self.rejected: collections.Counter[str] = collections.Counter()
         self._last_warning: dict[str, tuple[float, int]] = {}
         try:

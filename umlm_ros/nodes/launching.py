@@ -19,8 +19,10 @@ One place for what every executable must do the same way:
 
 from __future__ import annotations
 
+import gc
 import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 
 import rclpy
@@ -36,11 +38,15 @@ from rclpy.signals import SignalHandlerOptions
 from umlm_ros.nodes.errors import ConfigurationError
 from umlm_ros.nodes.parameters import report_unused_overrides
 
-SIGNAL_POLL_S = 0.1  # longest executor wait, so that a signal is seen in time, s
+SIGNAL_POLL_S = 0.1  # how often the main thread looks at the signals and ``until``, s
 
 
 def _interrupt(signum: int, frame: object) -> None:
     raise KeyboardInterrupt(f"signal {signum}")
+
+
+EXECUTORS = ("per-node", "single", "multi")
+"""How :func:`run_nodes` spins several nodes (see there)."""
 
 
 def run_nodes(
@@ -48,7 +54,8 @@ def run_nodes(
     factories: Sequence[Callable[[], Node]],
     process_name: str,
     *,
-    multithreaded: bool = False,
+    executor: str = "per-node",
+    until: Callable[[], int | None] | None = None,
 ) -> int:
     """Create the nodes, spin them until SIGINT or SIGTERM, and return the exit code.
 
@@ -61,10 +68,20 @@ def run_nodes(
         started once all are made, and stopped by ``destroy_node``.
     process_name : str
         The logger name of the process's own messages.
-    multithreaded : bool
-        Spin on a MultiThreadedExecutor (each node's callbacks stay mutually exclusive in its
-        default callback group), else on a SingleThreadedExecutor.
+    executor : str
+        ``per-node`` (default): each node on a SingleThreadedExecutor of its own, on a thread
+        of its own, so a node that computes for a while (the planner) delays only itself, and
+        each node's callbacks stay mutually exclusive. ``single``: one SingleThreadedExecutor
+        for all. ``multi``: one MultiThreadedExecutor. Measured with the composed suite
+        (``loading_cycle``, 2 cores): the simulator reaches 6.8x real time under ``single``
+        and 0.34x under ``multi`` (rclpy's MultiThreadedExecutor spends a thread-pool round
+        trip on every callback, 1500 a second here); ``bench/pipeline.py`` compares them.
+    until : callable, optional
+        Checked between waits; once it returns an exit code, the process ends with it (a tool
+        that runs the nodes for one job, like ``loading_cycle``).
     """
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor = {executor!r} is not one of {', '.join(EXECUTORS)}")
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as error:  # noqa: BLE001 - rcl refused the command line
@@ -76,28 +93,62 @@ def run_nodes(
     logger = rclpy.logging.get_logger(process_name)
     nodes: list[Node] = []
     code = 0
-    executor: Executor | None = None
+    executors: list[Executor] = []
+    spinners: list[threading.Thread] = []
+    failure: list[BaseException] = []
+
+    def spin(each: Executor) -> None:
+        try:
+            each.spin()
+        except ExternalShutdownException:
+            pass
+        except BaseException as error:  # noqa: BLE001 - reported by the main thread
+            failure.append(error)
+
     try:
         for factory in factories:
             nodes.append(factory())
         report_unused_overrides(nodes, logger)
-        executor = MultiThreadedExecutor() if multithreaded else SingleThreadedExecutor()
-        for node in nodes:
-            executor.add_node(node)
+        if executor == "per-node":
+            groups = [[node] for node in nodes]
+        else:
+            groups = [nodes]
+        for group in groups:
+            each = MultiThreadedExecutor() if executor == "multi" else SingleThreadedExecutor()
+            for node in group:
+                each.add_node(node)
+            executors.append(each)
         for node in nodes:
             start = getattr(node, "start", None)
             if callable(start):
                 start()
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=SIGNAL_POLL_S)
+        # The executors spin on threads of their own; the main thread keeps the signals (a
+        # signal handler runs only there) and checks ``until``.
+        for index, each in enumerate(executors):
+            thread = threading.Thread(target=spin, args=(each,), daemon=True,
+                                      name=f"{process_name}_executor_{index}")
+            thread.start()
+            spinners.append(thread)
+        while rclpy.ok() and all(thread.is_alive() for thread in spinners):
+            spinners[0].join(SIGNAL_POLL_S)
+            if until is not None:
+                done = until()
+                if done is not None:
+                    code = done
+                    break
+        if failure:
+            logger.fatal(f"an executor failed: {failure[0]!r}")
+            code = 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ConfigurationError as error:
         logger.fatal(str(error))
         code = 2
     finally:
-        if executor is not None:
-            executor.shutdown(timeout_sec=1.0)
+        for each in executors:
+            each.shutdown(timeout_sec=1.0)
+        for thread in spinners:
+            thread.join(2.0)
         for node in reversed(nodes):
             node.destroy_node()
             if getattr(node, "failure", None) is not None:
@@ -106,4 +157,12 @@ def run_nodes(
             if callable(on_exit):
                 on_exit()
         rclpy.try_shutdown()
+        # Free the executors and nodes now, while the interpreter is whole. Their callbacks
+        # hold them in reference cycles, which otherwise the interpreter's finalization frees:
+        # with an executor spun on a thread, that ended about one run in five in
+        # "terminate called without an active exception" (SIGABRT) under traffic.
+        executors.clear()
+        spinners.clear()
+        nodes.clear()
+        gc.collect()
     return code

@@ -34,8 +34,8 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--params-file", type=Path, default=None,
                         help="ROS 2 params file (default: the packaged config/umlm.yaml)")
     parser.add_argument("--gripper-group", default=None, help="gripper group (A, B, ...)")
-    parser.add_argument("--output-dir", type=Path, default=Path("build/demo"),
-                        help="where the PNG and CSV go (default: build/demo)")
+    parser.add_argument("--output-dir", type=Path, default=Path("build/report"),
+                        help="where the PNG and CSV go (default: build/report)")
     parser.add_argument("--theta1-home", type=float, default=60.0,
                         help="motor angle of the start pose, deg (default 60)")
     parser.add_argument("--theta1-pregrasp", type=float, default=153.8,

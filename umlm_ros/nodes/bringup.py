@@ -1,0 +1,83 @@
+"""The whole suite in one process: ``ros2 run umlm_ros bringup [--no-sim ...] [--ros-args ...]``.
+
+Composes ``hardware_sim``, ``vehicle_arm_planner``, ``force_estimator`` and ``phase_manager``
+in one process, as rclcpp's component containers do for C++. By default each node spins on a
+SingleThreadedExecutor of its own, on a thread of its own: a node that computes for a while
+(the planner, up to a second) delays only itself, and each node's callbacks stay mutually
+exclusive, as a MultiThreadedExecutor with one mutually exclusive callback group per node would
+have them. rclpy's MultiThreadedExecutor itself (``--executor multi``) costs a thread-pool
+round trip on every callback: with the suite's 1500 callbacks a second it left the simulator at
+0.34x real time, against 6x per node (``umlm_ros.nodes.launching.run_nodes``). Every node
+also runs alone (``ros2 run umlm_ros NAME``) and separate processes interoperate over the same
+topics.
+
+The ``--ros-args`` reach every node of the process: ``-p object:=cylinder`` and a params file's
+``/**`` entry set the parameter on each node that declares it, ``-p use_sim_time:=true``
+makes every node but the simulator follow ``/clock`` (the simulator is the clock), and
+``-r __ns:=/other`` moves the whole suite. A flag leaves a node out, so hardware (a motor driver
+behind the same topics) or a simulator on another host can replace ``hardware_sim``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+
+from rclpy.node import Node
+from rclpy.utilities import remove_ros_args
+
+from umlm_ros.nodes.force_estimator import ForceEstimator
+from umlm_ros.nodes.hardware_sim import HardwareSim
+from umlm_ros.nodes.launching import EXECUTORS, run_nodes
+from umlm_ros.nodes.phase_manager import PhaseManager
+from umlm_ros.nodes.vehicle_arm_planner import VehicleArmPlannerNode
+
+PROCESS_NAME = "bringup"
+
+SUITE: dict[str, tuple[str, Callable[[], Node]]] = {
+    "sim": ("hardware_sim", lambda: HardwareSim(autostart=False)),
+    "planner": ("vehicle_arm_planner", VehicleArmPlannerNode),
+    "estimator": ("force_estimator", ForceEstimator),
+    "phase-manager": ("phase_manager", PhaseManager),
+}
+"""The composed nodes by flag (``--no-sim`` ...): executable name and factory."""
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="bringup",
+        description="Run the umlm_ros node suite composed in one process. ROS arguments "
+                    "follow --ros-args and reach every node.",
+    )
+    for flag, (name, _) in SUITE.items():
+        parser.add_argument(f"--no-{flag}", action="store_true",
+                            help=f"leave {name} out (to run it elsewhere" + (
+                                ", or hardware behind its topics)" if flag == "sim" else ")"))
+    parser.add_argument("--executor", choices=EXECUTORS, default="per-node",
+                        help="per-node (default): a SingleThreadedExecutor and a thread per "
+                             "node; single: one SingleThreadedExecutor; multi: one "
+                             "MultiThreadedExecutor (much slower in rclpy: docs/interfaces.md)")
+    return parser
+
+
+def selected(options: argparse.Namespace) -> list[tuple[str, Callable[[], Node]]]:
+    """Return the (name, factory) of each node the flags keep, in start order."""
+    return [entry for flag, entry in SUITE.items()
+            if not getattr(options, f"no_{flag.replace('-', '_')}")]
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Run the selected nodes until SIGINT or SIGTERM; 0 then, 2 for refused arguments."""
+    argv = list(sys.argv if args is None else ["bringup", *args])
+    options = _parser().parse_args(remove_ros_args(argv)[1:])
+    nodes = selected(options)
+    if not nodes:
+        print("bringup: every node is left out; nothing to run", file=sys.stderr)
+        return 2
+    return run_nodes(argv, [factory for _, factory in nodes], PROCESS_NAME,
+                     executor=options.executor)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
