@@ -202,3 +202,48 @@ def test_model_md_grasp_figures_match_the_code():
     largest = float(other.theta4[closes].max())
     assert largest < arm.geometry.theta4_right_stop
     assert f"(branch −1) there is {deg(largest)}, below the right stop" in paragraph
+
+
+def _doc_cells(text, first_cells):
+    """The cells of the Markdown table row of ``text`` that starts with ``first_cells``."""
+    start = "| " + " | ".join(first_cells) + " |"
+    row = text.split("\n" + start, 1)[1].split("\n", 1)[0]
+    return [*first_cells, *(cell.strip() for cell in row.strip(" |").split("|"))]
+
+
+def test_the_committed_pso_group_is_the_robust_best_design():
+    """config/pso_robust.yaml holds docs/gripper_design.md's "robust best" column."""
+    import numpy as np
+
+    from umlm_ros.model.gripper_design import (
+        DESIGN_NAMES,
+        PAPER_UNIT_FACTOR,
+        DesignProblem,
+        design_vector,
+        paper_objective,
+        printed_objective,
+        robust_score,
+    )
+    from umlm_ros.model.parameters import default_config_path
+
+    text = (ROOT / "docs" / "gripper_design.md").read_text()
+    assert "`config/pso_robust.yaml`" in text
+    params = load_parameters([default_config_path(), ROOT / "config" / "pso_robust.yaml"],
+                             gripper_group="pso_robust")
+    x = design_vector(params.group)
+    header = [cell.strip() for cell in text.split("\n| design |", 1)[1].split("\n", 1)[0]
+              .strip(" |").split("|")]
+    column = header.index("robust best") + 1
+    labels = {"l16": "l16 [mm]", "l21": "l21 [mm]", "l22": "l22 [mm]", "k1": "k1 [N·mm/rad]",
+              "k2": "k2 [N·mm/rad]", "tau_s1": "τs1 [N·mm]", "tau_s2": "τs2 [N·mm]"}
+    for index, name in enumerate(DESIGN_NAMES):
+        quoted = _doc_cells(text, [labels[name]])[column]
+        decimals = len(quoted.split(".")[1])
+        assert f"{x[index] / PAPER_UNIT_FACTOR[index]:.{decimals}f}" == quoted, name
+    problem = DesignProblem.from_parameters(params)
+    for label, value in (("Φ, paper's printed formulas [N]", printed_objective(x, problem)),
+                         ("Φ, our force model [N]", paper_objective(x, problem)),
+                         ("robust objective", robust_score(x, problem).value)):
+        quoted = _doc_cells(text, [label])[column].strip("*")
+        assert f"{float(np.ravel(value)[0]):.1f}" == quoted, label
+
