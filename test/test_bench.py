@@ -38,3 +38,24 @@ def test_estimator_bench_runs_and_both_routes_agree():
     assert any(line.startswith("ratio model functions / fast route:") for line in lines)
     difference = float(lines[-1].split(":")[1].split()[0])
     assert difference < 1e-9
+
+
+def test_grasp_uniformity_bench_prints_its_header_and_one_row():
+    result = subprocess.run(
+        [sys.executable, str(BENCH / "grasp_uniformity.py"), "--objects", "sphere",
+         "--groups", "B", "--hold-time", "0.3"],
+        capture_output=True, text=True, timeout=120, check=True,
+    )
+    lines = result.stdout.splitlines()
+    assert lines[0].startswith("Grasp uniformity in MuJoCo (paper Sec. 6)")
+    assert any("held: lifted >= 50 mm, held 0.3 s" in line for line in lines)
+    header = next(i for i, line in enumerate(lines) if line.startswith("object"))
+    for column in ("spread", "largest", "total", "est. error GRASP", "est. error HOLD",
+                   "held"):
+        assert column in lines[header]
+    rows = lines[header + 2:]
+    assert len(rows) == 1
+    cells = rows[0].split()
+    assert cells[:2] == ["sphere", "B"]
+    assert 0.0 <= float(cells[2]) < 3.0  # the spread at the end of GRASP
+    assert cells[-1] == "yes"  # group B holds the sphere

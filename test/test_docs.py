@@ -247,3 +247,38 @@ def test_the_committed_pso_group_is_the_robust_best_design():
         quoted = _doc_cells(text, [label])[column].strip("*")
         assert f"{float(np.ravel(value)[0]):.1f}" == quoted, label
 
+
+def test_grasp_uniformity_table_matches_the_bench():
+    """docs/gripper_design.md's simulator table: the GRASP figures of two rows, recomputed."""
+    import importlib.util
+    import sys
+
+    from umlm_ros.model.parameters import default_config_path
+
+    spec = importlib.util.spec_from_file_location(
+        "grasp_uniformity", ROOT / "bench" / "grasp_uniformity.py")
+    bench = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = bench  # dataclasses look their module up
+    try:
+        spec.loader.exec_module(bench)
+    finally:
+        del sys.modules[spec.name]
+    text = (ROOT / "docs" / "gripper_design.md").read_text()
+    section = text.split("## Uniformity in the simulator", 1)[1].split("\n## ", 1)[0]
+    names = [f"{top} {bottom}".strip() for top, bottom, _ in bench.COLUMNS]
+    # Everything up to the lock: a shorter hold does not change it.
+    compared = [names.index(name) for name in (
+        "spread GRASP end", "est. error GRASP p / m / d %", "slider mm lock/lowest")]
+    files = [default_config_path(), bench.PSO_PARAMS_FILE]
+    hold_time, period = 0.3, 0.01
+    for object_name, group in (("sphere", "B"), ("cylinder", "pso_robust")):
+        result = bench.grasp(bench.group_parameters(files, group), object_name,
+                             hold_time=hold_time, period=period)
+        cells = bench.row_cells(result, hold_time, period)
+        quoted = _doc_cells(section, [object_name, group])
+        assert len(quoted) == len(names)
+        for index in compared:
+            assert cells[index] == quoted[index], (object_name, group, names[index])
+        touching = names.index("touching GRASP/HOLD")
+        assert cells[touching].split("/")[0] == quoted[touching].split("/")[0]
+    assert quoted[names.index("held")] == cells[names.index("held")] == "NO"  # it drops it
