@@ -355,4 +355,6 @@ def main(args: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # Exit only on an error: ``python -m bench`` runs the scripts in one process, in turn.
+    if (status := main()) != 0:
+        sys.exit(status)
