@@ -202,3 +202,83 @@ def test_model_md_grasp_figures_match_the_code():
     largest = float(other.theta4[closes].max())
     assert largest < arm.geometry.theta4_right_stop
     assert f"(branch −1) there is {deg(largest)}, below the right stop" in paragraph
+
+
+def _doc_cells(text, first_cells):
+    """The cells of the Markdown table row of ``text`` that starts with ``first_cells``."""
+    start = "| " + " | ".join(first_cells) + " |"
+    row = text.split("\n" + start, 1)[1].split("\n", 1)[0]
+    return [*first_cells, *(cell.strip() for cell in row.strip(" |").split("|"))]
+
+
+def test_the_committed_pso_group_is_the_robust_best_design():
+    """config/pso_robust.yaml holds docs/gripper_design.md's "robust best" column."""
+    import numpy as np
+
+    from umlm_ros.model.gripper_design import (
+        DESIGN_NAMES,
+        PAPER_UNIT_FACTOR,
+        DesignProblem,
+        design_vector,
+        paper_objective,
+        printed_objective,
+        robust_score,
+    )
+    from umlm_ros.model.parameters import default_config_path
+
+    text = (ROOT / "docs" / "gripper_design.md").read_text()
+    assert "`config/pso_robust.yaml`" in text
+    params = load_parameters([default_config_path(), ROOT / "config" / "pso_robust.yaml"],
+                             gripper_group="pso_robust")
+    x = design_vector(params.group)
+    header = [cell.strip() for cell in text.split("\n| design |", 1)[1].split("\n", 1)[0]
+              .strip(" |").split("|")]
+    column = header.index("robust best") + 1
+    labels = {"l16": "l16 [mm]", "l21": "l21 [mm]", "l22": "l22 [mm]", "k1": "k1 [N·mm/rad]",
+              "k2": "k2 [N·mm/rad]", "tau_s1": "τs1 [N·mm]", "tau_s2": "τs2 [N·mm]"}
+    for index, name in enumerate(DESIGN_NAMES):
+        quoted = _doc_cells(text, [labels[name]])[column]
+        decimals = len(quoted.split(".")[1])
+        assert f"{x[index] / PAPER_UNIT_FACTOR[index]:.{decimals}f}" == quoted, name
+    problem = DesignProblem.from_parameters(params)
+    for label, value in (("Φ, paper's printed formulas [N]", printed_objective(x, problem)),
+                         ("Φ, our force model [N]", paper_objective(x, problem)),
+                         ("robust objective", robust_score(x, problem).value)):
+        quoted = _doc_cells(text, [label])[column].strip("*")
+        assert f"{float(np.ravel(value)[0]):.1f}" == quoted, label
+
+
+def test_grasp_uniformity_table_matches_the_bench():
+    """docs/gripper_design.md's simulator table: the GRASP figures of two rows, recomputed."""
+    import importlib.util
+    import sys
+
+    from umlm_ros.model.parameters import default_config_path
+
+    spec = importlib.util.spec_from_file_location(
+        "grasp_uniformity", ROOT / "bench" / "grasp_uniformity.py")
+    bench = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = bench  # dataclasses look their module up
+    try:
+        spec.loader.exec_module(bench)
+    finally:
+        del sys.modules[spec.name]
+    text = (ROOT / "docs" / "gripper_design.md").read_text()
+    section = text.split("## Uniformity in the simulator", 1)[1].split("\n## ", 1)[0]
+    names = [f"{top} {bottom}".strip() for top, bottom, _ in bench.COLUMNS]
+    # Everything up to the lock: a shorter hold does not change it.
+    compared = [names.index(name) for name in (
+        "spread GRASP end", "est. error GRASP p / m / d %", "slider mm lock/lowest")]
+    files = [default_config_path(), bench.PSO_PARAMS_FILE]
+    hold_time, period = 0.3, 0.01
+    for object_name, group in (("sphere", "B"), ("cylinder", "pso_robust")):
+        result = bench.grasp(bench.group_parameters(files, group), object_name,
+                             hold_time=hold_time, period=period)
+        cells = bench.row_cells(result, hold_time, period)
+        quoted = _doc_cells(section, [object_name, group])
+        assert len(quoted) == len(names)
+        for index in compared:
+            assert cells[index] == quoted[index], (object_name, group, names[index])
+        touching = names.index("touching GRASP/HOLD")
+        assert cells[touching].split("/")[0] == quoted[touching].split("/")[0]
+    assert quoted[names.index("held")] == cells[names.index("held")] == "NO"  # it drops it
