@@ -162,6 +162,7 @@ def test_colcon_build_installs_ament_layout(colcon_install):
     assert (share / 'ament_index' / 'resource_index' / 'packages' / PACKAGE).is_file()
     assert (share / PACKAGE / 'package.xml').is_file()
     assert (share / PACKAGE / 'config' / 'umlm.yaml').is_file()
+    assert (share / PACKAGE / 'launch' / 'suite.launch.py').is_file()
 
 
 @pytest.mark.slow
@@ -203,3 +204,32 @@ def test_installed_kinematics_report_runs(colcon_install):
     )
     assert result.returncode == 0, result.stderr
     assert '--output-dir' in result.stdout
+
+
+LAUNCH_FILE = Path(__file__).resolve().parents[1] / 'launch' / 'suite.launch.py'
+
+
+def test_the_launch_file_starts_every_node_of_bringup_as_an_installed_executable(
+        console_scripts):
+    """launch_ros is not installable here: check the file's node list against the suite."""
+    import ast
+
+    from umlm_ros.nodes.bringup import SUITE
+
+    tree = ast.parse(LAUNCH_FILE.read_text())
+    nodes = next(node for node in ast.walk(tree) if isinstance(node, ast.Assign)
+                 and any(getattr(target, 'id', '') == 'NODES' for target in node.targets))
+    names = [element.value for element in nodes.value.elts]
+    assert names == [name for name, _ in SUITE.values()]
+    assert set(names) <= set(console_scripts)
+
+
+def test_the_launch_file_builds_its_description_where_launch_ros_is_installed():
+    pytest.importorskip('launch_ros', reason='launch_ros is not on PyPI; a ROS install has it')
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location('suite_launch', LAUNCH_FILE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    description = module.generate_launch_description()
+    assert len(description.entities) == 6 + 4

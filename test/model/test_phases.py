@@ -84,7 +84,7 @@ def test_a_measured_cycle_passes_every_phase_in_order_with_its_command():
     assert [(c.position, c.velocity, c.effort) for c in motors] == [
         (HOME.theta1, s.hold_speed, s.hold_torque),  # APPROACH: hold where it is
         (PLAN.theta1_pregrasp, s.descend_speed, s.descend_torque),
-        (PLAN.theta1_lock, s.grasp_speed, s.grasp_torque),
+        (PLAN.theta1_lock - s.grasp_margin, s.grasp_speed, s.grasp_torque),
         (PLAN.theta1_lift, s.lift_speed, s.lift_torque),  # from LOCKED on
     ]
     feed.take(m.release(feed.now))

@@ -37,6 +37,8 @@ def plan_for(object_name, vehicle_x=0.0):
 
 
 def send_plan(suite, values):
+    """Publish a plan once the probe has the phase manager's latched phase (its IDLE)."""
+    assert suite.spin_until(lambda: suite.phases), 'no phase from the phase manager'
     publisher = suite.probe.create_publisher(JointState, '/umlm/plan', LATCHED)
     publisher.publish(plan_message(0, values))
     return publisher
@@ -82,19 +84,21 @@ def test_abort_mid_grasp_stops_holds_and_faults_then_a_new_cycle_completes(suite
     answer = s.call(Trigger, '/umlm/abort', Trigger.Request())
     assert answer.success and s.node.phase is Phase.FAULT
     assert s.spin_until(lambda: s.sim.vehicle_command == 0.0)
-    assert s.spin_until(lambda: len(commands) >= 4)  # home, pre-grasp, lock, then the hold
+    at_abort = s.node.machine._last.theta1  # the measurement the abort was taken on
+    assert s.spin_until(lambda: commands and commands[-1].position[0] == pytest.approx(
+        at_abort, abs=0.02)), [list(m.position) for m in commands]
     hold = commands[-1].position[0]
-    assert hold == pytest.approx(s.node.machine._last.theta1, abs=0.05)  # where it was
     assert s.spin_until(lambda: s.sim.motor_target == hold)
+    sent = len(commands)
     s.spin_for(0.3)
-    assert s.sim.motor_target == hold and len(commands) == 4
+    assert s.sim.motor_target == hold and len(commands) == sent  # it holds; nothing new
     assert s.call(Trigger, '/umlm/reset_fault', Trigger.Request()).success
     assert s.node.phase is Phase.IDLE
     # Back to the start of a cycle: the simulator's reset stands in for an operator.
     assert s.call(Trigger, '/umlm/sim/reset', Trigger.Request()).success
-    s.phases.clear()
+    mark = len(s.phases)
     send_plan(s, plan_for('sphere'))
-    assert s.spin_until(lambda: 'HOLD' in s.phases, timeout=30.0), s.phases
+    assert s.spin_until(lambda: 'HOLD' in s.phases[mark:], timeout=30.0), s.phases
 
 
 def test_a_silent_simulator_trips_the_watchdog(suite):
@@ -126,3 +130,21 @@ def test_bad_input_is_dropped_and_the_node_keeps_going(suite):
 def test_a_bad_parameter_is_refused_by_name(ros_context):
     with pytest.raises(ConfigurationError, match=r'parameter grasp_speed = 5.0 .*\[0.01, 2\]'):
         PhaseManager(context=ros_context, parameter_overrides=parameters(grasp_speed=5.0))
+
+
+def test_docs_list_every_parameter_topic_and_service_of_the_node():
+    from pathlib import Path
+
+    from umlm_ros.model.phases import PhaseSettings
+    from umlm_ros.nodes import phase_manager
+    from umlm_ros.nodes.parameters import settings_parameters
+
+    docs = (Path(__file__).resolve().parents[2] / 'docs' / 'interfaces.md').read_text()
+    section = docs.split('### `phase_manager`', 1)[1].split('\n### ', 1)[0]
+    names = list(phase_manager.PARAMETERS) + [p.name for p in settings_parameters(PhaseSettings)]
+    for name in names:
+        assert f'| `{name}` |' in section, name
+    for key, value in vars(phase_manager).items():
+        if key.endswith(('_TOPIC', '_SERVICE')):
+            shown = value.replace('{name}', '{left,right}_{1,2,3}')
+            assert f'| `{shown}` |' in section, value

@@ -98,3 +98,17 @@ def test_the_suite_loads_the_object_from_its_simulated_pose(suite):
 def test_a_bad_parameter_is_refused_by_name(ros_context, values, named):
     with pytest.raises(ConfigurationError, match=f'parameter {named}'):
         VehicleArmPlannerNode(context=ros_context, parameter_overrides=parameters(**values))
+
+
+def test_docs_list_every_parameter_and_topic_of_the_node():
+    from pathlib import Path
+
+    from umlm_ros.nodes import vehicle_arm_planner
+
+    docs = (Path(__file__).resolve().parents[2] / 'docs' / 'interfaces.md').read_text()
+    section = docs.split('### `vehicle_arm_planner`', 1)[1].split('\n### ', 1)[0]
+    for name in vehicle_arm_planner.PARAMETERS:
+        assert f'| `{name}` |' in section, name
+    for key, value in vars(vehicle_arm_planner).items():
+        if key.endswith('_TOPIC'):
+            assert f'| `{value}` |' in section, value

@@ -11,9 +11,9 @@ IDLE      nothing                                      a plan arrives (``start``
 APPROACH  vehicle to ``plan.vehicle_x``; motor holds   within ``vehicle_tolerance``, stopped
 DESCEND   theta1 up to ``theta1_pregrasp`` (top. 1)    theta0 within ``theta0_tolerance`` of
                                                        the plan, theta1 settled
-GRASP     theta1 down to ``theta1_lock`` (topology 2:  slider stopped (at its right stop or
-          the slider travels, the fingers close)       held by the object) or the arm rising,
-                                                       and the estimated grasp force above
+GRASP     theta1 down to ``theta1_lock`` less         slider stopped (at its right stop or
+          ``grasp_margin`` (topology 2: the slider     held by the object) or the arm rising,
+          travels, the fingers close)                  and the estimated grasp force above
                                                        ``grasp_force_threshold`` if an
                                                        estimate is available
 LOCKED    theta1 on to ``theta1_lift``                 theta0 risen by ``lift_detect_angle``
@@ -132,6 +132,10 @@ class PhaseSettings:
     descend_torque: float = _param(40.0, "N*m", 1.0, 60.0, "torque limit in DESCEND")
     grasp_speed: float = _param(0.3, "rad/s", 0.01, 2.0, "theta1 speed in GRASP")
     grasp_torque: float = _param(60.0, "N*m", 1.0, 60.0, "torque limit in GRASP")
+    grasp_margin: float = _param(
+        math.radians(2.0), "rad", 0.0, 0.2,
+        "GRASP targets this far beyond theta1_lock, so that the servo's sag under load (about "
+        "0.6 deg) does not stall the slider short of its stop")
     lift_speed: float = _param(0.3, "rad/s", 0.01, 2.0, "theta1 speed in LOCKED and LIFT")
     lift_torque: float = _param(60.0, "N*m", 1.0, 60.0, "torque limit in LOCKED and LIFT")
     release_speed: float = _param(0.3, "rad/s", 0.01, 2.0, "theta1 speed in RELEASE")
@@ -460,7 +464,8 @@ class PhaseMachine:
             self._motor = MotorCommand(plan.theta1_pregrasp, s.descend_speed, s.descend_torque)
         elif phase is Phase.GRASP:
             self._theta0_at_grasp = measurement.theta0
-            self._motor = MotorCommand(plan.theta1_lock, s.grasp_speed, s.grasp_torque)
+            self._motor = MotorCommand(plan.theta1_lock - s.grasp_margin, s.grasp_speed,
+                                       s.grasp_torque)
         elif phase is Phase.LOCKED:
             self._theta0_at_lock = measurement.theta0
             self._motor = MotorCommand(plan.theta1_lift, s.lift_speed, s.lift_torque)
