@@ -86,6 +86,16 @@ class Suite:
         self.spin_until(future.done, what=f'an answer from {name}')
         return future.result()
 
+    def get_parameters(self, node, names):
+        """Values of ``names`` on ``node`` (what ``ros2 param get`` asks)."""
+        from rcl_interfaces.srv import GetParameters
+
+        client = self.probe.create_client(GetParameters, f'{node}/get_parameters')
+        self.spin_until(client.service_is_ready, what=f'{node}/get_parameters')
+        future = client.call_async(GetParameters.Request(names=list(names)))
+        self.spin_until(future.done, what=f'the parameters of {node}')
+        return future.result().values
+
     def close(self):
         outputs = []
         for process in self.processes:
@@ -179,10 +189,22 @@ def test_separate_processes_load_the_object_from_a_target_alone(run_suite, objec
     suite.processes = []
 
 
-def test_bringup_in_one_process_with_sim_time_loads_the_sphere(run_suite):
+def test_bringup_in_one_process_with_sim_time_loads_the_sphere(run_suite, tmp_path):
+    shared = tmp_path / 'shared.yaml'
+    shared.write_text('/**:\n  ros__parameters:\n    objects:\n      sphere_mass: 0.55\n')
     suite = run_suite([PYTHON + ['umlm_ros.nodes.bringup', '--ros-args', '-p',
                                  'use_sim_time:=true', '-p', f'real_time_factor:={RATE}',
+                                 '-p', 'object:=sphere', '--params-file', str(shared),
                                  '-r', 'force_estimator:target_pose:=sim/object_pose']])
+    # One -p and one /** file reach every node that declares the parameter.
+    for node in ('hardware_sim', 'vehicle_arm_planner', 'force_estimator'):
+        mass, name = suite.get_parameters(f'/umlm/{node}', ['objects.sphere_mass', 'object'])
+        assert (mass.double_value, name.string_value) == (0.55, 'sphere'), node
+    sim_time = suite.get_parameters('/umlm/phase_manager', ['use_sim_time'])[0]
+    assert sim_time.bool_value
+    assert not suite.get_parameters('/umlm/hardware_sim', ['use_sim_time'])[0].bool_value
+    l7 = suite.get_parameters('/umlm/hardware_sim', ['arm.l7'])[0]
+    assert l7.double_value == pytest.approx(0.2)  # ros2 param get /umlm/hardware_sim arm.l7
     suite.send_target()
     lifted_and_held(suite)
     assert suite.phases == CYCLE_NAMES
