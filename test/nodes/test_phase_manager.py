@@ -4,7 +4,8 @@ import math
 import time
 
 import pytest
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -120,8 +121,17 @@ def test_bad_input_is_dropped_and_the_node_keeps_going(suite):
     bad_publisher.publish(bad_plan)
     wrong = JointState(name=['theta1', 'bogus'], position=[1.0, 2.0], velocity=[0.0, 0.0])
     s.publish(JointState, '/umlm/joint_states', wrong, subscribers=1)
+    odom = Odometry()
+    odom.pose.pose.position.x = math.nan
+    s.publish(Odometry, '/umlm/odom', odom, subscribers=1)
+    wrench = WrenchStamped()
+    wrench.wrench.force.x = math.inf
+    s.publish(WrenchStamped, '/umlm/estimated_wrench/left_2', wrench, subscribers=1)
     assert s.spin_until(lambda: s.node.rejected.get('plan', 0) >= 1
-                        and s.node.rejected.get('joint_states', 0) >= 1)
+                        and s.node.rejected.get('joint_states', 0) >= 1
+                        and s.node.rejected.get('odom', 0) >= 1
+                        and s.node.rejected.get('estimated_wrench/left_2', 0) >= 1), \
+        s.node.rejected
     assert s.node.phase is Phase.IDLE
     send_plan(s, plan_for('sphere'))
     assert s.spin_until(lambda: 'DESCEND' in s.phases, timeout=20.0)
