@@ -224,12 +224,18 @@ def test_bad_motor_commands_are_dropped_and_leave_the_target_alone(make_sim):
 
 def test_limits_beyond_the_motor_are_clamped_and_applied(make_sim):
     sim = make_sim(real_time_factor=0.0)
+    warned = []
+    warn = sim.node._warn
+    sim.node._warn = lambda kind, text: (warned.append((kind, text)), warn(kind, text))
     peak = sim.node.limits.peak_torque
     sim.publish(JointState, '/umlm/motor_command', motor_command_message(
         MotorCommand(position=100.0, velocity=1e3, effort=10 * peak)))
     assert sim.spin_until(lambda: sim.node.motor_torque_limit == peak
                           and sim.node.motor_target == sim.node.limits.position_high)
-    assert sim.node.rejected['motor_command:clamped'] == 3
+    assert sim.node.rejected['motor_command:clamped'] == 1  # one message
+    # One warning for the message, naming every clamped field (issue 10).
+    (kind, text), = [item for item in warned if item[0] == 'motor_command_clamped']
+    assert 'position = 100.0' in text and 'velocity = 1000.0' in text and 'effort' in text
     assert sim.node.rejected['motor_command'] == 0
     # A torque limit below the peak is applied as is; missing fields keep their values.
     sim.publish(JointState, '/umlm/motor_command',
@@ -275,6 +281,13 @@ def test_cmd_vel_drives_the_vehicle_and_bad_speeds_are_refused(make_sim):
     nan.linear.x = math.nan
     publisher.publish(nan)
     assert sim.spin_until(lambda: sim.node.rejected['cmd_vel'] == 1)
+    assert sim.node.vehicle_command == 0.0
+    # NaN anywhere drops the whole message (issue 10: it used to drive at linear.x).
+    partly = Twist()
+    partly.linear.x, partly.angular.z = 0.2, math.nan
+    publisher.publish(partly)
+    assert sim.spin_until(lambda: sim.node.rejected['cmd_vel'] == 2)
+    sim.spin_for(0.2)
     assert sim.node.vehicle_command == 0.0
     forward = Twist()
     forward.linear.x = 0.3
@@ -498,3 +511,18 @@ def test_run_time_change_of_a_umlm_parameter_is_refused_as_read_only(make_sim):
     refused = sim.node.set_parameters([Parameter('arm.l7', value=0.25)])[0]
     assert not refused.successful and 'read-only' in refused.reason
     assert sim.node.get_parameter('arm.l7').value == pytest.approx(0.2)
+
+
+def test_a_burst_of_reset_calls_is_answered_every_one(make_sim):
+    """Issue 10: with the default service depth of 10 the 11th simultaneous call got no answer."""
+    sim = make_sim(real_time_factor=0.0)
+    clients = [sim.probe.create_client(Trigger, '/umlm/sim/reset') for _ in range(20)]
+    try:
+        assert sim.spin_until(lambda: all(client.service_is_ready() for client in clients))
+        futures = [client.call_async(Trigger.Request()) for client in clients]
+        assert sim.spin_until(lambda: all(future.done() for future in futures), timeout=20.0), \
+            sum(future.done() for future in futures)
+        assert all(future.result().success for future in futures)
+    finally:
+        for client in clients:
+            sim.probe.destroy_client(client)

@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 
+import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
@@ -103,3 +104,26 @@ def test_the_packaged_params_file_leaves_nothing_unused(ros_context):
     stderr = _run_until_first_joint_states(
         ['--params-file', str(default_config_path())], ros_context, '/packaged_test')
     assert 'not used by any node' not in stderr, stderr
+
+
+@pytest.mark.parametrize(('arguments', 'named'), [
+    (['--params-file', '/nonexistent/umlm.yaml'], '--params-file /nonexistent/umlm.yaml: No such'),
+    (['--params-file', '{bad}'], 'not YAML'),
+    (['--params-file', '{not_params}'], 'not a ROS 2 params file'),
+    (['-p', 'object:='], '-p object:=: expected NAME:=VALUE'),
+    (['-p', 'object'], '-p object: expected NAME:=VALUE'),
+])
+@pytest.mark.parametrize('module', ['umlm_ros.nodes.hardware_sim', 'umlm_ros.nodes.phase_manager'])
+def test_a_command_line_rcl_refuses_is_one_line_and_exit_code_2(tmp_path, arguments, named,
+                                                                 module):
+    """Issue 10: these ended in a traceback and exit code 1 (rclpy.init outside main's care)."""
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('a: [b\n')
+    not_params = tmp_path / 'not_params.yaml'
+    not_params.write_text('just: text\n')
+    arguments = [item.format(bad=bad, not_params=not_params) for item in arguments]
+    result = subprocess.run([sys.executable, '-m', module, '--ros-args', *arguments],
+                            capture_output=True, text=True, timeout=START_TIMEOUT_S)
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and named in lines[0], result.stderr

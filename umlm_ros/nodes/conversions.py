@@ -318,11 +318,15 @@ def vehicle_speed_from_twist(msg: Twist) -> tuple[float, tuple[str, ...]]:
     Raises
     ------
     CommandError
-        If ``linear.x`` is NaN or infinite.
+        If any component is NaN or infinite: the whole message is refused, as for every
+        command (a NaN anywhere says the sender is broken).
     """
+    for part, vector in (("linear", msg.linear), ("angular", msg.angular)):
+        for axis in ("x", "y", "z"):
+            value = float(getattr(vector, axis))
+            if not math.isfinite(value):
+                raise CommandError(f"cmd_vel {part}.{axis} = {value!r} is not finite")
     speed = float(msg.linear.x)
-    if not math.isfinite(speed):
-        raise CommandError(f"cmd_vel linear.x = {speed!r} is not finite")
     ignored = tuple(
         f"{part}.{axis}"
         for part, vector in (("linear", msg.linear), ("angular", msg.angular))

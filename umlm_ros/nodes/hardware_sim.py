@@ -88,6 +88,7 @@ BASE_FRAME = "base_link"
 REQUEST_TIMEOUT_S = 5.0  # a service gives up waiting for the physics thread after this, s
 WARNING_PERIOD_S = 2.0  # throttle of the bad-input warnings, per kind, s
 QOS_DEPTH = 10
+SERVICE_QOS = QoSProfile(depth=100)
 
 
 # ---------------------------------------------------------------------- parameters
@@ -249,8 +250,11 @@ class HardwareSim(Node):
 
         self.create_subscription(JointState, MOTOR_COMMAND_TOPIC, self._on_motor_command, qos)
         self.create_subscription(Twist, CMD_VEL_TOPIC, self._on_cmd_vel, qos)
-        self.create_service(Trigger, RESET_SERVICE, self._on_reset)
-        self.create_service(SetBool, PAUSE_SERVICE, self._on_pause)
+        # A service answers once the physics thread has applied its request, so callbacks wait
+        # (about a millisecond each); a deep request queue keeps a burst of calls from being
+        # dropped by the default depth of 10 while they do.
+        self.create_service(Trigger, RESET_SERVICE, self._on_reset, qos_profile=SERVICE_QOS)
+        self.create_service(SetBool, PAUSE_SERVICE, self._on_pause, qos_profile=SERVICE_QOS)
         self.add_post_set_parameters_callback(self._on_parameters_set)
 
         self.get_logger().info(
@@ -396,9 +400,9 @@ class HardwareSim(Node):
         if parsed is None:
             return
         command, notes = parsed
-        for note in notes:
+        if notes:  # one warning per message, naming every clamped field
             self.rejected[MOTOR_COMMAND_TOPIC + ":clamped"] += 1
-            self._warn("motor_command_clamped", note)
+            self._warn("motor_command_clamped", "; ".join(notes))
         if not command.empty:
             self.runner.command_motor(command)
 
@@ -412,9 +416,9 @@ class HardwareSim(Node):
                        f"{CMD_VEL_TOPIC}: the vehicle moves along x only; ignored "
                        f"{', '.join(ignored)}")
         speed, notes = check_vehicle_speed(speed, self.limits)
-        for note in notes:
+        if notes:
             self.rejected[CMD_VEL_TOPIC + ":clamped"] += 1
-            self._warn("cmd_vel_clamped", f"{CMD_VEL_TOPIC} linear.x: {note}")
+            self._warn("cmd_vel_clamped", f"{CMD_VEL_TOPIC} linear.x: {'; '.join(notes)}")
         self.runner.command_vehicle(speed)
 
     def _answer(self, request: Request, response: object) -> object:

@@ -24,6 +24,7 @@ import signal
 import sys
 import threading
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import rclpy
 from rclpy.executors import (
@@ -39,6 +40,49 @@ from umlm_ros.nodes.errors import ConfigurationError
 from umlm_ros.nodes.parameters import report_unused_overrides
 
 SIGNAL_POLL_S = 0.1  # how often the main thread looks at the signals and ``until``, s
+
+
+def command_line_error(argv: Sequence[str]) -> str | None:
+    """Return why rcl would refuse the ``--ros-args`` of ``argv``, in one line, or None.
+
+    Checked before ``rclpy.init``, so that the common mistakes end in one line that names the
+    argument (rcl itself logs "Failed to parse global arguments" and raises): a params file
+    that is missing, unreadable, not YAML or not in the params-file format, and a ``-p``
+    without ``NAME:=VALUE``. Anything else rcl refuses is caught after ``rclpy.init``.
+    """
+    import yaml
+
+    inside = False
+    items = list(argv)
+    for index, item in enumerate(items):
+        if item == "--ros-args":
+            inside = True
+            continue
+        if item == "--":
+            inside = False
+            continue
+        if not inside:
+            continue
+        value = items[index + 1] if index + 1 < len(items) else None
+        if item == "--params-file":
+            if value is None:
+                return "--params-file needs a file"
+            try:
+                document = yaml.safe_load(Path(value).read_text())
+            except OSError as error:
+                return f"--params-file {value}: {error.strerror or error}"
+            except yaml.YAMLError as error:
+                return f"--params-file {value}: not YAML ({str(error).splitlines()[0]})"
+            if not isinstance(document, dict) or not all(
+                    isinstance(entry, dict) and "ros__parameters" in entry
+                    for entry in document.values()):
+                return (f"--params-file {value}: not a ROS 2 params file (every entry needs "
+                        "'ros__parameters')")
+        elif item in ("-p", "--param"):
+            name, separator, text = (value or "").partition(":=")
+            if not (name and separator and text.strip()):
+                return f"{item} {value or ''}: expected NAME:=VALUE".replace("  ", " ")
+    return None
 
 
 def _interrupt(signum: int, frame: object) -> None:
@@ -82,6 +126,10 @@ def run_nodes(
     """
     if executor not in EXECUTORS:
         raise ValueError(f"executor = {executor!r} is not one of {', '.join(EXECUTORS)}")
+    refused = command_line_error(sys.argv if args is None else args)
+    if refused is not None:
+        print(f"[FATAL] [{process_name}]: cannot start: {refused}", file=sys.stderr)
+        return 2
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as error:  # noqa: BLE001 - rcl refused the command line
