@@ -526,3 +526,18 @@ def test_a_burst_of_reset_calls_is_answered_every_one(make_sim):
     finally:
         for client in clients:
             sim.probe.destroy_client(client)
+
+
+def test_an_object_leaving_the_workspace_is_reported_once(make_sim):
+    sim = make_sim(real_time_factor=0.0)
+    sim.wait_for_message(Clock, '/clock')
+    scene = sim.node._scene
+    joint = scene.model.joint('object_joint')
+
+    def throw_it_off():  # on the physics thread, like every request
+        scene.data.qpos[joint.qposadr[0]] = 3.5
+
+    assert sim.node.runner.post(throw_it_off).wait(5.0)
+    assert sim.spin_until(lambda: sim.node.object_outside)
+    assert sim.call(Trigger, '/umlm/sim/reset', Trigger.Request()).success
+    assert sim.spin_until(lambda: not sim.node.object_outside)

@@ -33,6 +33,10 @@ CYCLE_NAMES = ['IDLE', *[phase.value for phase in CYCLE]]
 RELEASE_NAMES = ['RELEASE', 'RETRACT', 'IDLE']
 WAIT_S = 60.0
 RATE = '3.0'  # real_time_factor: a cycle of about 10 simulated s in a few wall seconds
+# The watchdog (steady clock, 0.5 s by default) is tested in process by test_phase_manager.py;
+# here, on a loaded 2-core machine, a child starved of the CPU for half a second must not end
+# the cycle in FAULT.
+WATCHDOG = ['-p', 'watchdog_timeout:=3.0']
 
 pytestmark = pytest.mark.slow
 
@@ -136,7 +140,7 @@ def separate_processes(object_name, extra_sim=()):
         PYTHON + ['umlm_ros.nodes.vehicle_arm_planner', *common],
         PYTHON + ['umlm_ros.nodes.force_estimator', *common, '-r',
                   'target_pose:=sim/object_pose'],
-        PYTHON + ['umlm_ros.nodes.phase_manager', *common],
+        PYTHON + ['umlm_ros.nodes.phase_manager', *common, *WATCHDOG],
     ]
 
 
@@ -195,6 +199,7 @@ def test_bringup_in_one_process_with_sim_time_loads_the_sphere(run_suite, tmp_pa
     suite = run_suite([PYTHON + ['umlm_ros.nodes.bringup', '--ros-args', '-p',
                                  'use_sim_time:=true', '-p', f'real_time_factor:={RATE}',
                                  '-p', 'object:=sphere', '--params-file', str(shared),
+                                 *WATCHDOG,
                                  '-r', 'force_estimator:target_pose:=sim/object_pose']])
     # One -p and one /** file reach every node that declares the parameter.
     for node in ('hardware_sim', 'vehicle_arm_planner', 'force_estimator'):
@@ -239,7 +244,8 @@ def test_an_unreachable_target_is_refused_and_nothing_moves(run_suite):
 
 def test_loading_cycle_prints_every_phase_and_a_summary_and_exits_0():
     result = subprocess.run(
-        PYTHON + ['umlm_ros.tools.loading_cycle', '--real-time-factor', RATE, '--release'],
+        PYTHON + ['umlm_ros.tools.loading_cycle', '--real-time-factor', RATE, '--release',
+                  '--ros-args', *WATCHDOG],
         capture_output=True, text=True, timeout=180)
     assert result.returncode == 0, result.stdout + result.stderr
     lines = result.stdout.splitlines()

@@ -211,3 +211,15 @@ def test_a_diverged_state_is_reported():
     scene.data.qvel[0] = float('nan')
     with pytest.raises(SimulationDivergedError, match='diverged'):
         scene.step(1)
+
+
+def test_a_sphere_let_go_rolling_comes_to_rest_on_the_ground():
+    """Issue 10: without rolling resistance a knocked-off sphere rolled on past x = -39 m."""
+    scene = UMLMScene.from_parameters(object_name='sphere')
+    joint = scene.model.joint('object_joint')
+    position, velocity = joint.qposadr[0], joint.dofadr[0]
+    scene.data.qpos[position:position + 3] = (1.0, 0.0, 0.05)
+    scene.data.qvel[velocity:velocity + 3] = (0.7, 0.0, 0.0)
+    scene.step_for(8.0)
+    assert np.linalg.norm(scene.data.qvel[velocity:velocity + 6]) < 1e-3
+    assert scene.data.qpos[position] - 1.0 < 1.0

@@ -95,6 +95,7 @@ SERVICE_QOS = QoSProfile(depth=100)
 SEED_MAX = 2**31 - 1
 OBJECT_XY_LIMIT = 3.0  # m: the ground plane's half size
 OBJECT_Z_LIMIT = 2.0  # m
+OBJECT_BELOW_LIMIT = 0.5  # m below the ground: fallen off the plane's edge
 
 PARAMETERS: dict[str, NodeParameter] = {
     item.name: item
@@ -205,6 +206,7 @@ class HardwareSim(Node):
             self.set_parameters([Parameter("use_sim_time", value=False)])
             self.get_logger().info("use_sim_time ignored: hardware_sim publishes /clock")
         self.rejected: collections.Counter[str] = collections.Counter()
+        self.object_outside = False  # the object's centre is off the ground plane
         self._last_warning: dict[str, tuple[float, int]] = {}
         try:
             self.params = declare_umlm_parameters(self)
@@ -459,6 +461,7 @@ class HardwareSim(Node):
         fifth. A new subscriber gets the next message, at most one publish period later.
         """
         readout = self._readout
+        self._check_workspace(readout)
         if self._clock_pub.get_subscription_count():
             self._clock_pub.publish(clock_message(stamp, self._clock_msg))
         if self._joint_pub.get_subscription_count():
@@ -485,6 +488,21 @@ class HardwareSim(Node):
                 if listened[row]:
                     publisher.publish(wrench_stamped_message(
                         stamp, body, wrenches.force[row], wrenches.torque[row], msg))
+
+    def _check_workspace(self, readout: SceneReadout) -> None:
+        """Warn once when the object leaves the ground plane (and once when it is back)."""
+        position, _ = readout.body_pose(readout.object_body)
+        outside = bool(abs(position[0]) > OBJECT_XY_LIMIT or abs(position[1]) > OBJECT_XY_LIMIT
+                       or position[2] < -OBJECT_BELOW_LIMIT)
+        if outside != self.object_outside:
+            self.object_outside = outside
+            where = f"({position[0]:.3f}, {position[1]:.3f}, {position[2]:.3f}) m"
+            if outside:
+                self.get_logger().warning(
+                    f"the object left the workspace (|x|, |y| <= {OBJECT_XY_LIMIT:g} m, the "
+                    f"ground plane): it is at {where}; sim/reset puts it back")
+            else:
+                self.get_logger().info(f"the object is back in the workspace at {where}")
 
     # ------------------------------------------------------------------ shutdown
     def stop(self, timeout: float = 5.0) -> None:

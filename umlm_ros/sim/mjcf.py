@@ -169,6 +169,11 @@ class SceneOptions:
     through each other, to compare the free fingers with the model over the whole stroke."""
     ground_friction: float = 1.0
     """Friction of the ground and the pedestal against the object."""
+    ground_rolling_friction: float = 0.002
+    """Rolling friction of the ground (not the pedestal), m (MuJoCo's rolling coefficient: the
+    resisting torque per newton of normal force; condim 6). 2 mm, a ball on a rough floor
+    (rolling-resistance coefficient 0.04 for the 100 mm sphere). Without it a dropped sphere
+    rolled on at 0.5 m/s; with it a sphere let go at 0.7 m/s stops within 0.5 m."""
 
     impratio: float = 200.0
     """MuJoCo's ratio of frictional to normal constraint impedance (elliptic cones; Menagerie's
@@ -208,6 +213,7 @@ class SceneOptions:
         non_negative = (
             "slider_preload", "motor_kv", "motor_armature", "vehicle_kv", "finger_clearance",
             "finger_joint_damping", "joint_damping", "ground_friction", "arm_ballast_mass",
+            "ground_rolling_friction",
             "arm_pivot_friction",
         )
         for name in non_negative:
@@ -697,8 +703,14 @@ def _assets_and_world(
 
     world = ET.SubElement(root, "worldbody")
     ET.SubElement(world, "light", {"pos": "0.5 -1.5 2.5", "dir": "0 0.5 -1"})
-    ET.SubElement(world, "geom", {"name": "ground", "class": "environment", "type": "plane",
-                                  "size": "3 3 0.05", "material": "grid"})
+    builder.comment(world, "The ground resists rolling (condim 6): an object let go rolls to rest "
+                           "instead of on for ever; the pedestal does not (the grasp starts "
+                           "there, as calibrated).")
+    ET.SubElement(world, "geom", {
+        "name": "ground", "class": "environment", "type": "plane", "size": "3 3 0.05",
+        "material": "grid", "condim": "6",
+        "friction": _fmt([options.ground_friction, 0.005, options.ground_rolling_friction]),
+    })
     top = support_top(builder.assembly.params, options, shape)
     if top > 0.0:
         builder.comment(world, "Pedestal under the object (the target vehicle of Eq. 27): a post "
