@@ -24,7 +24,6 @@ from __future__ import annotations
 import collections
 import math
 import sys
-import time
 from collections.abc import Callable
 
 import rclpy
@@ -67,6 +66,7 @@ from umlm_ros.nodes.parameters import (
     declare,
     declare_umlm_parameters,
 )
+from umlm_ros.nodes.throttle import WarningThrottle
 
 NODE_NAME = "force_estimator"
 DEFAULT_NAMESPACE = "/umlm"
@@ -82,7 +82,6 @@ WORLD_FRAME = "world"
 WRENCH_NAMES = tuple(f"{side}_{index}" for side in SIDES for index in (1, 2, 3))
 """Topic suffixes, in :data:`~umlm_ros.model.estimator.PHALANX_FRAMES` order."""
 QOS_DEPTH = 10
-WARNING_PERIOD_S = 2.0  # throttle of the bad-input warnings, per topic, s (wall clock)
 
 PARAMETERS: dict[str, NodeParameter] = {
     item.name: item
@@ -162,7 +161,7 @@ class ForceEstimator(Node):
         super().__init__(NODE_NAME, **kwargs)
         self.rejected: collections.Counter[str] = collections.Counter()
         self.estimates = 0
-        self._last_warning: dict[str, tuple[float, int]] = {}
+        self._warn = WarningThrottle(self.get_logger())
         try:
             self.params = declare_umlm_parameters(self)
             self.options, self.diagnostics_period = self._read_parameters()
@@ -227,17 +226,6 @@ class ForceEstimator(Node):
         return "midpoint contacts"
 
     # ------------------------------------------------------------------ bad input
-    def _warn(self, kind: str, text: str) -> None:
-        """Log a warning throttled per ``kind``; the next one says how many were suppressed."""
-        now = time.monotonic()
-        last, suppressed = self._last_warning.get(kind, (-math.inf, 0))
-        if now - last < WARNING_PERIOD_S:
-            self._last_warning[kind] = (last, suppressed + 1)
-            return
-        if suppressed:
-            text += f" ({suppressed} similar warnings suppressed)"
-        self._last_warning[kind] = (now, 0)
-        self.get_logger().warning(text)
 
     def _parse_or_drop(self, topic: str, parse: Callable, msg: object) -> object:
         """Return ``parse(msg)``, or None after a throttled warning if the message is bad.

@@ -28,7 +28,6 @@ from __future__ import annotations
 import collections
 import math
 import sys
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
@@ -60,6 +59,7 @@ from umlm_ros.nodes.parameters import (
     declare,
     declare_umlm_parameters,
 )
+from umlm_ros.nodes.throttle import WarningThrottle
 from umlm_ros.sim.mjcf import SceneOptions
 from umlm_ros.sim.objects import OBJECT_NAMES
 from umlm_ros.sim.readout import PHALANX_BODIES, SceneReadout
@@ -86,7 +86,6 @@ ODOM_FRAME = "odom"
 BASE_FRAME = "base_link"
 
 REQUEST_TIMEOUT_S = 5.0  # a service gives up waiting for the physics thread after this, s
-WARNING_PERIOD_S = 2.0  # throttle of the bad-input warnings, per kind, s
 QOS_DEPTH = 10
 SERVICE_QOS = QoSProfile(depth=100)
 
@@ -207,7 +206,7 @@ class HardwareSim(Node):
             self.get_logger().info("use_sim_time ignored: hardware_sim publishes /clock")
         self.rejected: collections.Counter[str] = collections.Counter()
         self.object_outside = False  # the object's centre is off the ground plane
-        self._last_warning: dict[str, tuple[float, int]] = {}
+        self._warn = WarningThrottle(self.get_logger())
         try:
             self.params = declare_umlm_parameters(self)
             self.config = self._read_parameters(self.params)
@@ -355,17 +354,6 @@ class HardwareSim(Node):
         return self.runner.throughput()
 
     # ------------------------------------------------------------------ executor callbacks
-    def _warn(self, kind: str, text: str) -> None:
-        """Log a warning throttled per ``kind``; the next one says how many were suppressed."""
-        now = time.monotonic()
-        last, suppressed = self._last_warning.get(kind, (-math.inf, 0))
-        if now - last < WARNING_PERIOD_S:
-            self._last_warning[kind] = (last, suppressed + 1)
-            return
-        if suppressed:
-            text += f" ({suppressed} similar warnings suppressed)"
-        self._last_warning[kind] = (now, 0)
-        self.get_logger().warning(text)
 
     def _runner_error(self, kind: str, text: str) -> None:
         if kind == "diverged":

@@ -57,6 +57,7 @@ from umlm_ros.nodes.parameters import (
     declare_umlm_parameters,
     settings_parameters,
 )
+from umlm_ros.nodes.throttle import WarningThrottle
 
 NODE_NAME = "phase_manager"
 DEFAULT_NAMESPACE = "/umlm"
@@ -77,7 +78,6 @@ RESET_FAULT_SERVICE = "reset_fault"
 
 PHALANGES = tuple(f"{side}_{index}" for side in ("left", "right") for index in (1, 2, 3))
 MEASURED = ("theta1", "theta0", "slider")
-WARNING_PERIOD_S = 2.0
 PHASE_ACK_TIMEOUT = Duration(seconds=0.2)
 DIAGNOSTICS_PERIOD_S = 1.0
 STATE_QOS = QoSProfile(depth=10)
@@ -118,7 +118,7 @@ class PhaseManager(Node):
     def __init__(self, **kwargs: object) -> None:
         kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
         super().__init__(NODE_NAME, **kwargs)
-        self._last_warning: dict[str, tuple[float, int]] = {}
+        self._warn = WarningThrottle(self.get_logger())
         try:
             self.params: UMLMParameters = declare_umlm_parameters(self)
             self.settings = self._read_settings()
@@ -189,16 +189,6 @@ class PhaseManager(Node):
             now - received <= self.estimator_timeout for _, received in self._forces.values())
 
     # ------------------------------------------------------------------ helpers
-    def _warn(self, kind: str, text: str) -> None:
-        now = time.monotonic()
-        last, suppressed = self._last_warning.get(kind, (-math.inf, 0))
-        if now - last < WARNING_PERIOD_S:
-            self._last_warning[kind] = (last, suppressed + 1)
-            return
-        if suppressed:
-            text += f" ({suppressed} similar warnings suppressed)"
-        self._last_warning[kind] = (now, 0)
-        self.get_logger().warning(text)
 
     def _drop(self, topic: str, reason: str) -> None:
         self.rejected[topic] = self.rejected.get(topic, 0) + 1

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
@@ -35,6 +34,7 @@ from umlm_ros.nodes.conversions import (
 from umlm_ros.nodes.errors import ConfigurationError
 from umlm_ros.nodes.launching import run_nodes
 from umlm_ros.nodes.parameters import NodeParameter, declare, declare_umlm_parameters
+from umlm_ros.nodes.throttle import WarningThrottle
 from umlm_ros.sim.objects import OBJECT_NAMES, convex_form, object_shape
 
 NODE_NAME = "vehicle_arm_planner"
@@ -44,7 +44,6 @@ PLAN_TOPIC = "plan"
 STATUS_TOPIC = "planner/status"
 WORLD_FRAME = "world"
 SEED_MAX = 2**31 - 1
-WARNING_PERIOD_S = 2.0
 
 TARGET_QOS = QoSProfile(depth=10)
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -88,7 +87,7 @@ class VehicleArmPlannerNode(Node):
     def __init__(self, **kwargs: object) -> None:
         kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
         super().__init__(NODE_NAME, **kwargs)
-        self._last_warning: dict[str, tuple[float, int]] = {}
+        self._warn = WarningThrottle(self.get_logger())
         try:
             self.params = declare_umlm_parameters(self)
             values = {name: declare(self, spec) for name, spec in PARAMETERS.items()}
@@ -120,16 +119,6 @@ class VehicleArmPlannerNode(Node):
                      f"{self.lift_height:g} m")
 
     # ------------------------------------------------------------------ helpers
-    def _warn(self, kind: str, text: str) -> None:
-        now = time.monotonic()
-        last, suppressed = self._last_warning.get(kind, (-math.inf, 0))
-        if now - last < WARNING_PERIOD_S:
-            self._last_warning[kind] = (last, suppressed + 1)
-            return
-        if suppressed:
-            text += f" ({suppressed} similar warnings suppressed)"
-        self._last_warning[kind] = (now, 0)
-        self.get_logger().warning(text)
 
     def _status(self, text: str) -> None:
         self._status_pub.publish(String(data=text))
