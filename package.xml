@@ -32,11 +32,12 @@
   <exec_depend>python3-transitions</exec_depend>
 
   <!--
-    mujoco and rosbags are run-time dependencies (the sim/ layer and bag recording) but are
-    deliberately NOT declared as exec_depend: rosdep has no key for mujoco on every platform, and
+    mujoco, rosbags and mcap are run-time dependencies (the sim/ layer, bag recording and
+    bag_recover) but are deliberately NOT declared as exec_depend: rosdep has no key for mujoco
+    on every platform, and
     the python3-rosbags key is missing or outdated on several distributions, so declaring them
     would make a workspace-wide `rosdep install` fail. Install them with pip instead:
-      pip install mujoco rosbags
+      pip install mujoco rosbags mcap
     Once rosdep keys exist on all target platforms, add them here as exec_depend.
   -->
 

@@ -24,6 +24,8 @@ CONSOLE_SCRIPTS = [
     'force_estimator = umlm_ros.nodes.force_estimator:main',
     'bringup = umlm_ros.nodes.bringup:main',
     'loading_cycle = umlm_ros.tools.loading_cycle:main',
+    'bag_recorder = umlm_ros.nodes.bag_recorder:main',
+    'bag_recover = umlm_ros.tools.bag_recover:main',
 ]
 
 setup(

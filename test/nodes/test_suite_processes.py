@@ -237,12 +237,27 @@ def test_an_unreachable_target_is_refused_and_nothing_moves(run_suite):
     assert suite.odom[-1].pose.pose.position.x == pytest.approx(start, abs=1e-4)
 
 
-def test_loading_cycle_prints_every_phase_and_a_summary_and_exits_0():
+def test_loading_cycle_prints_every_phase_and_a_summary_and_exits_0(tmp_path):
     result = subprocess.run(
-        PYTHON + ['umlm_ros.tools.loading_cycle', '--real-time-factor', RATE, '--release'],
+        PYTHON + ['umlm_ros.tools.loading_cycle', '--real-time-factor', RATE, '--release',
+                  '--bag-dir', str(tmp_path / 'bags')],
         capture_output=True, text=True, timeout=180)
     assert result.returncode == 0, result.stdout + result.stderr
     lines = result.stdout.splitlines()
+    # The cycle is recorded: every phase it printed, and the one target, are in the bag.
+    bag, = (tmp_path / 'bags').iterdir()
+    assert f'loading_cycle: recording to {bag}' in lines
+    from rosbags.highlevel import AnyReader
+
+    from umlm_ros.nodes.bag_storage import jazzy_typestore
+
+    with AnyReader([bag], default_typestore=jazzy_typestore()) as reader:
+        phase = [c for c in reader.connections if c.topic == '/umlm/phase']
+        recorded = [reader.deserialize(raw, 'std_msgs/msg/String').data
+                    for _, _, raw in reader.messages(connections=phase)]
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    assert recorded == [*CYCLE_NAMES, *RELEASE_NAMES]
+    assert counts['/umlm/target_pose'] == 1 and counts['/umlm/plan'] == 1
     for name in [*CYCLE_NAMES, *RELEASE_NAMES]:
         assert any(line.endswith(f'] {name}') for line in lines), (name, result.stdout)
     assert 'summary' in lines

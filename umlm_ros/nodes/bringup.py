@@ -14,7 +14,8 @@ topics.
 The ``--ros-args`` reach every node of the process: ``-p object:=cylinder`` and a params file's
 ``/**`` entry set the parameter on each node that declares it, ``-p use_sim_time:=true``
 makes every node but the simulator follow ``/clock`` (the simulator is the clock), and
-``-r __ns:=/other`` moves the whole suite. A flag leaves a node out, so hardware (a motor driver
+``-r __ns:=/other`` moves the whole suite. ``--record`` adds ``bag_recorder`` (every topic of
+the suite into ``bags/<start time>``). A flag leaves a node out, so hardware (a motor driver
 behind the same topics) or a simulator on another host can replace ``hardware_sim``.
 """
 
@@ -27,6 +28,7 @@ from collections.abc import Callable, Sequence
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
+from umlm_ros.nodes.bag_recorder import BagRecorder
 from umlm_ros.nodes.force_estimator import ForceEstimator
 from umlm_ros.nodes.hardware_sim import HardwareSim
 from umlm_ros.nodes.launching import EXECUTORS, run_nodes
@@ -43,6 +45,9 @@ SUITE: dict[str, tuple[str, Callable[[], Node]]] = {
 }
 """The composed nodes by flag (``--no-sim`` ...): executable name and factory."""
 
+RECORDER: tuple[str, Callable[[], Node]] = ("bag_recorder", BagRecorder)
+"""Added by ``--record``, first, so that it subscribes as early as it can."""
+
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
@@ -54,6 +59,9 @@ def _parser() -> argparse.ArgumentParser:
         parser.add_argument(f"--no-{flag}", action="store_true",
                             help=f"leave {name} out (to run it elsewhere" + (
                                 ", or hardware behind its topics)" if flag == "sim" else ")"))
+    parser.add_argument("--record", action="store_true",
+                        help="add bag_recorder: the suite's topics to a rosbag2 directory "
+                             "(bags/<start time> unless -p output_dir:=, bag_name:=)")
     parser.add_argument("--executor", choices=EXECUTORS, default="per-node",
                         help="per-node (default): a SingleThreadedExecutor and a thread per "
                              "node; single: one SingleThreadedExecutor; multi: one "
@@ -63,8 +71,9 @@ def _parser() -> argparse.ArgumentParser:
 
 def selected(options: argparse.Namespace) -> list[tuple[str, Callable[[], Node]]]:
     """Return the (name, factory) of each node the flags keep, in start order."""
-    return [entry for flag, entry in SUITE.items()
+    kept = [entry for flag, entry in SUITE.items()
             if not getattr(options, f"no_{flag.replace('-', '_')}")]
+    return [RECORDER, *kept] if getattr(options, "record", False) else kept
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -6,7 +6,9 @@ an operator: it takes the object's pose from ``sim/object_pose``, publishes it o
 ``target_pose``, prints one line per phase, waits for HOLD, holds, optionally releases, and
 prints a summary: phase durations, planned against reached theta0 and vehicle x, estimated
 against simulated force per phalanx, and the lift height. Everything goes over the suite's
-topics and services, as a user's script would.
+topics and services, as a user's script would. A ``bag_recorder`` in the same process records
+the cycle (every topic of the suite) to ``bags/<start time>/`` and the path is printed;
+``--no-record`` leaves it out.
 
 Exit code 0 when the object was lifted by at least ``--min-lift`` and held (and, with
 ``--release``, the cycle came back to IDLE); 1 with the reason otherwise (a refused target, a
@@ -28,6 +30,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
@@ -35,6 +38,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from umlm_ros.model.phases import CYCLE, Phase
+from umlm_ros.nodes.bag_recorder import BagRecorder
 from umlm_ros.nodes.bringup import SUITE
 from umlm_ros.nodes.conversions import plan_values, stamp_ns_of, vector_of
 from umlm_ros.nodes.force_estimator import ForceEstimator
@@ -71,6 +75,11 @@ def _parser() -> argparse.ArgumentParser:
                         help="how the nodes are spun (bringup's option; default: per-node)")
     parser.add_argument("--timeout", type=float, default=120.0,
                         help="give up after this many wall-clock seconds (default: 120)")
+    parser.add_argument("--bag-dir", default="bags",
+                        help="directory of the recording, one bag directory per run named "
+                             "after its start time (default: bags)")
+    parser.add_argument("--no-record", action="store_true",
+                        help="do not record the cycle")
     return parser
 
 
@@ -105,6 +114,8 @@ class CycleDriver(Node):
         self.released = False
         self.release_future = None
         self.failure: BaseException | None = None
+        # The planner, and the recorder too: the target is in the bag.
+        self.target_subscribers = 1 if options.no_record else 2
         self._target_pub = self.create_publisher(PoseStamped, "target_pose", STATE)
         self.create_subscription(String, "phase", self._on_phase, LISTEN)
         self.create_subscription(JointState, "plan", self._on_plan, LISTEN)
@@ -167,7 +178,7 @@ class CycleDriver(Node):
         # Once the phase manager is up (its latched IDLE) and the planner listens: a message
         # sent before they are matched would be lost.
         if (not self.target_sent and self.log.entered
-                and self._target_pub.get_subscription_count() >= 1):
+                and self._target_pub.get_subscription_count() >= self.target_subscribers):
             self._target_pub.publish(msg)  # perception stands here: the object's pose, once
             self.target_sent = True
             position = vector_of(msg.pose.position)
@@ -280,11 +291,18 @@ def main(args: Sequence[str] | None = None) -> int:
     else:
         argv = [*argv, "--ros-args", *ros_args]
     driver: list[CycleDriver] = []
+    recorder: list[BagRecorder] = []
     started = time.monotonic()
 
     def make_driver() -> CycleDriver:
         driver.append(CycleDriver(options))
         return driver[0]
+
+    def make_recorder() -> BagRecorder:
+        recorder.append(BagRecorder(parameter_overrides=[
+            Parameter("output_dir", value=options.bag_dir)]))
+        print(f"loading_cycle: recording to {recorder[0].bag_path}", flush=True)
+        return recorder[0]
 
     # The estimator's object contacts need the object where it is, also once it is lifted: its
     # target_pose is the simulator's object pose (perception tracking the object), while the
@@ -293,11 +311,15 @@ def main(args: Sequence[str] | None = None) -> int:
         (lambda: ForceEstimator(cli_args=["--ros-args", "-r", "target_pose:=sim/object_pose"]))
         if name == "force_estimator" else factory for name, factory in SUITE.values()
     ] + [make_driver]
+    if not options.no_record:
+        factories.insert(0, make_recorder)  # first: it subscribes as early as it can
     print(f"loading_cycle: the {options.object}, gripper group {options.gripper_group}, "
           f"real_time_factor {options.real_time_factor:g}", flush=True)
     code = run_nodes(argv, factories, PROCESS_NAME, executor=options.executor,
                      until=lambda: driver[0].verdict(started) if driver else None)
-    driver.clear()  # the driver node, freed before the interpreter's finalization (run_nodes)
+    # The driver and recorder nodes, freed before the interpreter's finalization (run_nodes).
+    driver.clear()
+    recorder.clear()
     gc.collect()
     return code
 

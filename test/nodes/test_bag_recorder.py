@@ -1,0 +1,239 @@
+"""bag_recorder in-process: what it records, QoS matching, late topics, its bag read back."""
+
+import datetime
+import re
+
+import pytest
+import rclpy
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import QosDurability, QosReliability
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
+
+from umlm_ros.nodes.bag_recorder import BagRecorder, default_bag_name
+from umlm_ros.nodes.bag_storage import jazzy_typestore
+from umlm_ros.nodes.errors import ConfigurationError
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+STORE = jazzy_typestore()
+
+
+class Recording:
+    """A recorder and a probe that publishes, on one executor of a fresh context."""
+
+    def __init__(self, harness_type, context, recorder, probe):
+        self.recorder = recorder
+        self.probe = probe
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(recorder)
+        executor.add_node(probe)
+        self.harness = harness_type(context, recorder, probe, executor)
+
+    def publish(self, msg_type, topic, messages, qos=10, matched=True):
+        """Publish ``messages`` once the recorder's subscription matches (or at once if not
+        ``matched``: a topic not to be recorded); return the publisher."""
+        publisher = self.probe.create_publisher(msg_type, topic, qos)
+        if matched:
+            assert self.harness.spin_until(lambda: publisher.get_subscription_count() >= 1), \
+                topic
+        for msg in messages:
+            publisher.publish(msg)
+        return publisher
+
+    def wait_for_counts(self, expected):
+        assert self.harness.spin_until(
+            lambda: all(self.recorder.counts().get(t, 0) >= n for t, n in expected.items())), \
+            self.recorder.counts()
+
+    def read(self):
+        """Close the bag and return {topic: [(bag time, message)]} and the connections."""
+        self.recorder.close()
+        out = {}
+        with AnyReader([self.recorder.bag_path], default_typestore=STORE) as reader:
+            last = 0
+            for connection, stamp, raw in reader.messages():
+                assert stamp >= last  # monotonic bag time
+                last = stamp
+                out.setdefault(connection.topic, []).append(
+                    (stamp, reader.deserialize(raw, connection.msgtype)))
+            return out, {c.topic: c for c in reader.connections}
+
+
+@pytest.fixture
+def recording(harness_type, tmp_path):
+    made = []
+
+    def make(before=None, **values):
+        """Start a recorder (after ``before(probe)`` ran) with the given parameters."""
+        context = rclpy.Context()
+        rclpy.init(context=context)
+        probe = rclpy.create_node('probe', context=context)
+        if before is not None:
+            before(probe)
+        values.setdefault('output_dir', str(tmp_path))
+        values.setdefault('bag_name', 'bag')
+        values.setdefault('discovery_period', 0.05)
+        try:
+            recorder = BagRecorder(context=context, parameter_overrides=[
+                Parameter(name, value=value) for name, value in values.items()])
+        except BaseException:
+            probe.destroy_node()
+            rclpy.try_shutdown(context=context)
+            raise
+        made.append((context, Recording(harness_type, context, recorder, probe)))
+        return made[-1][1]
+
+    yield make
+    for context, item in made:
+        item.harness.executor.shutdown()
+        item.probe.destroy_node()
+        item.recorder.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def strings(*texts):
+    return [String(data=text) for text in texts]
+
+
+def test_by_default_the_namespace_clock_and_diagnostics_are_recorded(recording):
+    rec = recording()
+    rec.publish(String, '/umlm/a', strings('a0', 'a1', 'a2'))
+    rec.publish(String, '/umlm/deep/b', strings('b0'))
+    clock = [Clock() for _ in range(4)]
+    for index, msg in enumerate(clock):
+        msg.clock.sec = index
+    rec.publish(Clock, '/clock', clock)
+    rec.publish(DiagnosticArray, '/diagnostics',
+                [DiagnosticArray(status=[DiagnosticStatus(name='x', message='ok')])])
+    others = [rec.publish(String, topic, strings('never'), matched=False)
+              for topic in ('/other/c', '/umlmx')]
+    rec.wait_for_counts({'/umlm/a': 3, '/umlm/deep/b': 1, '/clock': 4, '/diagnostics': 1})
+    rec.harness.spin_for(0.3)  # six discovery polls
+    assert [publisher.get_subscription_count() for publisher in others] == [0, 0]
+    messages, connections = rec.read()
+    assert set(messages) == {'/umlm/a', '/umlm/deep/b', '/clock', '/diagnostics'}
+    assert [m.data for _, m in messages['/umlm/a']] == ['a0', 'a1', 'a2']
+    assert [m.clock.sec for _, m in messages['/clock']] == [0, 1, 2, 3]
+    assert messages['/diagnostics'][0][1].status[0].message == 'ok'
+    assert connections['/clock'].msgtype == 'rosgraph_msgs/msg/Clock'
+    assert connections['/diagnostics'].msgtype == 'diagnostic_msgs/msg/DiagnosticArray'
+    assert rec.recorder.counts() == {t: len(m) for t, m in messages.items()}
+
+
+def test_a_latched_topic_is_recorded_with_its_offered_qos_and_type_hash(recording):
+    latched = []
+
+    def publish_first(probe):
+        latched.append(probe.create_publisher(String, '/umlm/phase', LATCHED))
+        latched[0].publish(String(data='IDLE'))  # before the recorder exists
+
+    rec = recording(before=publish_first)
+    rec.publish(String, '/umlm/fast', strings('f0', 'f1'), qos=BEST_EFFORT)
+    rec.wait_for_counts({'/umlm/phase': 1, '/umlm/fast': 2})
+    entry = rec.recorder.recorded['/umlm/phase']
+    assert entry.qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    assert entry.qos.reliability == ReliabilityPolicy.RELIABLE
+    fast = rec.recorder.recorded['/umlm/fast']
+    assert fast.qos.reliability == ReliabilityPolicy.BEST_EFFORT
+    assert fast.qos.durability == DurabilityPolicy.VOLATILE
+    endpoint_hash = rec.probe.get_publishers_info_by_topic('/umlm/phase')[0].topic_type_hash
+    messages, connections = rec.read()
+    assert [m.data for _, m in messages['/umlm/phase']] == ['IDLE']
+    offered = connections['/umlm/phase'].ext.offered_qos_profiles
+    assert [(q.reliability, q.durability) for q in offered] == [
+        (QosReliability.RELIABLE, QosDurability.TRANSIENT_LOCAL)]
+    assert connections['/umlm/fast'].ext.offered_qos_profiles[0].reliability == \
+        QosReliability.BEST_EFFORT
+    assert connections['/umlm/phase'].digest == str(endpoint_hash)
+    info = yaml.safe_load((rec.recorder.bag_path / 'metadata.yaml').read_text())
+    topics = {t['topic_metadata']['name']: t for t in
+              info['rosbag2_bagfile_information']['topics_with_message_count']}
+    assert 'durability: 1' in topics['/umlm/phase']['topic_metadata']['offered_qos_profiles']
+    assert topics['/umlm/phase']['message_count'] == 1
+
+
+def test_a_topic_that_appears_later_is_picked_up(recording):
+    rec = recording()
+    rec.harness.spin_for(0.5)
+    assert rec.recorder.recorded == {}
+    rec.publish(String, '/umlm/late', strings('l0', 'l1'))
+    rec.wait_for_counts({'/umlm/late': 2})
+    messages, _ = rec.read()
+    assert [m.data for _, m in messages['/umlm/late']] == ['l0', 'l1']
+
+
+def test_the_topics_parameter_records_exactly_those(recording):
+    rec = recording(topics=['a', '/other/c'])
+    assert rec.recorder.config.topics == ('/umlm/a', '/other/c')
+    rec.publish(String, '/umlm/a', strings('a0'))
+    rec.publish(String, '/other/c', strings('c0'))
+    other = rec.publish(String, '/umlm/b', strings('never'), matched=False)
+    rec.wait_for_counts({'/umlm/a': 1, '/other/c': 1})
+    rec.harness.spin_for(0.3)
+    assert other.get_subscription_count() == 0
+    messages, _ = rec.read()
+    assert set(messages) == {'/umlm/a', '/other/c'}
+
+
+def test_an_existing_bag_directory_is_refused(recording, tmp_path):
+    (tmp_path / 'taken').mkdir()
+    with pytest.raises(ConfigurationError, match='taken exists already; not overwriting'):
+        recording(bag_name='taken')
+
+
+@pytest.mark.parametrize(('name', 'value', 'match'), [
+    ('bag_name', 'a/b', "bag_name = 'a/b' is refused: allowed a directory name, without /"),
+    ('bag_name', '..', "bag_name = '..' is refused"),
+    ('output_dir', '', "output_dir = '' is refused: allowed a path, not empty"),
+    ('topics', [''], r"topics = \[''\] is refused: allowed one or more topic names"),
+])
+def test_a_refused_parameter_is_named(recording, name, value, match):
+    with pytest.raises(ConfigurationError, match=match):
+        recording(**{name: value})
+
+
+def test_the_default_bag_name_is_the_start_time(recording, tmp_path):
+    assert default_bag_name(datetime.datetime(2026, 1, 2, 3, 4, 5)) == '2026-01-02_03-04-05'
+    before = default_bag_name()
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        recorder = BagRecorder(context=context, parameter_overrides=[
+            Parameter('output_dir', value=str(tmp_path / 'bags'))])
+        try:
+            name = recorder.bag_path.name
+            assert re.fullmatch(r'\d{4}-\d\d-\d\d_\d\d-\d\d-\d\d', name)
+            assert before <= name <= default_bag_name()
+            assert recorder.bag_path.parent == (tmp_path / 'bags').resolve()
+        finally:
+            recorder.destroy_node()
+        assert (tmp_path / 'bags' / name / 'metadata.yaml').exists()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def test_docs_list_every_parameter_with_its_default_and_range():
+    from pathlib import Path
+
+    from umlm_ros.nodes.bag_recorder import PARAMETERS
+
+    docs = (Path(__file__).resolve().parents[2] / 'docs' / 'interfaces.md').read_text()
+    section = docs.split('### `bag_recorder`', 1)[1].split('\n### ', 1)[0]
+    rows = {line.split(' | ')[0][3:-1]: line.split(' | ') for line in section.splitlines()
+            if line.startswith('| `')}
+    assert set(rows) == set(PARAMETERS)
+    for name, spec in PARAMETERS.items():
+        default, allowed = rows[name][2].strip('`'), rows[name][3]
+        if isinstance(spec.default, float):
+            assert default == f'{spec.default:g}', name
+        elif isinstance(spec.default, int | str):
+            assert default == str(spec.default), name
+        if spec.low is not None:
+            assert allowed.startswith(spec.range_text()), name
