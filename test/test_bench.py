@@ -59,3 +59,16 @@ def test_grasp_uniformity_bench_prints_its_header_and_one_row():
     assert cells[:2] == ["sphere", "B"]
     assert 0.0 <= float(cells[2]) < 3.0  # the spread at the end of GRASP
     assert cells[-1] == "yes"  # group B holds the sphere
+
+
+def test_bag_bench_records_at_1_khz_and_rewrites_with_rosbags():
+    result = subprocess.run(
+        [sys.executable, str(BENCH / "bag.py"), "--duration", "0.5"],
+        capture_output=True, text=True, timeout=120, check=True,
+    )
+    lines = result.stdout.splitlines()
+    assert lines[0].startswith("bag_recorder: /umlm/joint_states at 1000 Hz")
+    recorded = next(line for line in lines if line.strip().startswith("recorded "))
+    assert int(recorded.split()[1]) > 500
+    assert any(line.startswith("rosbags alone") for line in lines)
+    assert lines[-1].startswith("a SIGKILL loses at most one chunk")

@@ -5,8 +5,8 @@ What the ``bag_recorder`` node and the ``bag_recover`` tool share:
 - :class:`ChunkedBagWriter`: rosbags' :class:`~rosbags.rosbag2.Writer` in Jazzy's format
   (metadata version 8, type hashes, :data:`BAG_VERSION`), MCAP storage, with a chunk size of
   our choosing. rosbags' MCAP writer keeps the current chunk in memory and writes it when it
-  passes 1 MiB; each chunk written here is also flushed to the operating system, so a process
-  that is killed (SIGKILL, a crash) leaves a file whose complete chunks are on disk.
+  passes 1 MiB; each chunk written here is also flushed to the operating system (not fsync'ed),
+  so a process that is killed (SIGKILL, a crash) leaves a file whose complete chunks are there.
   A kill loses the chunk in memory: at most ``chunk_size`` bytes, or ``max_chunk_age``
   seconds when that is set (:meth:`ChunkedBagWriter.close_chunk_if_older`).
 - :func:`scan_mcap`: every message of an MCAP file, also of one that has no summary and no

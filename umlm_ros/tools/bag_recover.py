@@ -1,6 +1,6 @@
 """Make a killed recording readable again: ``ros2 run umlm_ros bag_recover BAG``.
 
-A ``bag_recorder`` that was killed (SIGKILL, a crash, power loss) leaves a bag directory with an
+A ``bag_recorder`` that was killed (SIGKILL, a crash) leaves a bag directory with an
 MCAP file that has every chunk written before the kill but no summary, no footer and no
 ``metadata.yaml``; rosbags' reader refuses such a file. This tool reads its complete records
 in order (:func:`umlm_ros.nodes.bag_storage.scan_mcap`) and writes them into a new, complete
