@@ -237,3 +237,39 @@ def test_docs_list_every_parameter_with_its_default_and_range():
             assert default == str(spec.default), name
         if spec.low is not None:
             assert allowed.startswith(spec.range_text()), name
+
+
+def test_max_chunk_age_writes_the_chunk_while_recording(recording):
+    rec = recording(max_chunk_age=0.1)
+    rec.publish(String, '/umlm/a', strings('a0', 'a1'))
+    rec.wait_for_counts({'/umlm/a': 2})
+    assert rec.harness.spin_until(lambda: rec.recorder.writer.chunks_written >= 1)
+    assert rec.recorder.writer.pending_bytes() == 0
+    from umlm_ros.nodes.bag_storage import scan_mcap
+
+    assert scan_mcap(rec.recorder.writer.mcap_path).counts() == {'/umlm/a': 2}  # on disk
+
+
+def test_a_write_error_is_the_node_failure_and_shuts_the_context_down(recording):
+    rec = recording()
+
+    def refuse(*_):
+        raise OSError(28, 'No space left on device')
+
+    rec.recorder.writer.write = refuse
+    rec.publish(String, '/umlm/a', strings('a0'))
+    assert rec.harness.spin_until(lambda: rec.recorder.failure is not None)
+    assert isinstance(rec.recorder.failure, OSError)
+    assert not rec.recorder.context.ok()
+
+
+def test_a_later_publisher_the_subscription_cannot_match_gets_a_warning(recording):
+    rec = recording()
+    rec.publish(String, '/umlm/a', strings('a0'))
+    rec.wait_for_counts({'/umlm/a': 1})
+    warnings = []
+    rec.recorder.get_logger().warning = warnings.append
+    rec.probe.create_publisher(String, '/umlm/a', BEST_EFFORT)
+    assert rec.harness.spin_until(lambda: warnings), 'no warning'
+    assert warnings[0].startswith('/umlm/a: the publisher /probe offers best_effort, volatile')
+    assert 'misses its messages' in warnings[0]

@@ -131,6 +131,7 @@ class RecordedTopic:
     connection: Connection
     qos: QoSProfile
     count: int = 0
+    publishers: int = 0  # at the last check of their QoS
 
 
 def message_class(msgtype: str) -> type:
@@ -319,7 +320,7 @@ class BagRecorder(Node):
             connection = self.writer.add_connection(
                 topic, msgtype, typestore=self._typestore,
                 offered_qos_profiles=[offered_qos(profile) for profile in offered])
-            entry = RecordedTopic(topic, msgtype, connection, qos)
+            entry = RecordedTopic(topic, msgtype, connection, qos, publishers=len(publishers))
             self.recorded[topic] = entry
         self.create_subscription(cls, topic, lambda data, entry=entry: self._on_message(
             entry, data), qos, raw=True)
@@ -328,9 +329,16 @@ class BagRecorder(Node):
             f"{qos.durability.name.lower()})")
 
     def _check_publishers(self, entry: RecordedTopic) -> None:
-        """Warn once if a later publisher cannot reach the subscription (QoS mismatch)."""
+        """Warn once if a later publisher cannot reach the subscription (QoS mismatch).
+
+        The publishers' QoS is asked for only when their number changed (a cheap count).
+        """
         if entry.name in self._mismatch_warned:
             return
+        count = self.count_publishers(entry.name)
+        if count == entry.publishers:
+            return
+        entry.publishers = count
         for info in self.get_publishers_info_by_topic(entry.name):
             offered = info.qos_profile
             if (entry.qos.reliability == ReliabilityPolicy.RELIABLE
@@ -339,7 +347,8 @@ class BagRecorder(Node):
                     and offered.durability != DurabilityPolicy.TRANSIENT_LOCAL):
                 self._mismatch_warned.add(entry.name)
                 self.get_logger().warning(
-                    f"{entry.name}: the publisher {info.node_namespace}/{info.node_name} "
+                    f"{entry.name}: the publisher "
+                    f"{info.node_namespace.rstrip('/')}/{info.node_name} "
                     f"offers {offered.reliability.name.lower()}, "
                     f"{offered.durability.name.lower()}; the recording subscribed "
                     f"{entry.qos.reliability.name.lower()}, "
