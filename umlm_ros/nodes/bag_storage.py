@@ -195,7 +195,7 @@ def scan_mcap(path: Path | str) -> McapScan:
             except StopIteration:
                 break
             except (McapError, EOFError, ValueError, OSError) as error:
-                scan.error = f"{type(error).__name__}: {error}"
+                scan.error = type(error).__name__ + (f": {error}" if str(error) else "")
                 break
             if isinstance(record, Schema):
                 schemas[record.id] = record
