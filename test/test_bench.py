@@ -59,3 +59,41 @@ def test_grasp_uniformity_bench_prints_its_header_and_one_row():
     assert cells[:2] == ["sphere", "B"]
     assert 0.0 <= float(cells[2]) < 3.0  # the spread at the end of GRASP
     assert cells[-1] == "yes"  # group B holds the sphere
+
+
+def test_pipeline_bench_prints_every_part_with_its_baseline():
+    # Tiny streams and the real-time cycle only: the headers and the rows' shape, no figures
+    # (timing belongs in the bench's output, not in a verdict here).
+    result = subprocess.run(
+        [sys.executable, str(BENCH / "pipeline.py"), "--quick", "--duration", "1",
+         "--fast-duration", "1", "--in-process-duration", "0", "--hold-time", "0.3",
+         "--layouts"],
+        capture_output=True, text=True, timeout=180, check=True,
+    )
+    lines = result.stdout.splitlines()
+    assert lines[0].startswith("UMLM node suite pipeline bench,")
+    assert " cores, " in lines[0]
+    streams = next(i for i, line in enumerate(lines) if line.startswith("node "))
+    for column in ("rate Hz", "sent", "received", "dropped", "in a row", "median us", "p99 us"):
+        assert column in lines[streams]
+    expected = [("relay, own process", "100"), ("estimator, own process", "100"),
+                ("relay, own process", "1000"), ("estimator, own process", "1000")]
+    for row, (name, rate) in zip(lines[streams + 1:streams + 5], expected, strict=True):
+        assert row.startswith(name)
+        cells = row[len(name):].split()  # rate, sent/s, sent, received, dropped, median, p99
+        assert cells[0] == rate
+        sent, received, dropped = (int(cell) for cell in cells[2:5])
+        assert received > 0  # the node under test answered
+        assert sent == received + dropped
+    assert any(line.startswith("added median latency, estimator - relay") for line in lines)
+    assert any(line.startswith("drops at 100 Hz over") for line in lines)
+    assert any(line.startswith("drops at 1000 Hz over") for line in lines)
+    assert any(line.startswith("the estimator's callbacks called directly") for line in lines)
+    cycles = next(i for i, line in enumerate(lines) if line.startswith("suite "))
+    for column in ("asked factor", "sim/wall", "lag ms", "not reached", "unanswered",
+                   "loaded"):
+        assert column in lines[cycles]
+    assert lines[cycles + 1].startswith("composed, per-node")
+    assert lines[cycles + 1].split()[-1] in ("yes", "NO")
+    assert any(line.startswith("real time, composed per-node at real_time_factor 1")
+               for line in lines)
