@@ -31,8 +31,8 @@ figures (issue 8). Four parts:
 4. The highest real-time factor: the same cycle flat out (``real_time_factor`` 0), composed
    under each executor (``per-node``, ``single``, ``multi``) and as four separate node
    processes, the fastest of ``--repeats``; then each again at 80 % of what it reached, which
-   counts the simulator's "real_time_factor ... is not reached" warnings (none and loaded:
-   sustained).
+   counts the simulator's "real_time_factor ... is not reached" warnings (sustained: loaded,
+   none, and sim/wall within 2 % of the factor).
 
 In the cycles this process also listens to ``joint_states`` and ``estimated_wrench/right_3``
 (raw, only their stamps read) and counts the samples the estimator left unanswered between its
@@ -76,6 +76,7 @@ START_TIMEOUT_S = 60.0
 LAYOUTS = ("per-node", "single", "multi", "processes")
 NOT_REACHED = re.compile(r"real_time_factor = \S+ is not reached")
 CAPACITY = re.compile(r"capacity ([0-9.]+)x real time")
+LISTEN_DEPTH = 1000  # queue of this process's subscriptions
 STAMP = struct.Struct("<iI")  # builtin_interfaces/Time after the 4-byte CDR header
 
 
@@ -122,7 +123,7 @@ def record_grasp(object_name: str = "sphere", period_s: float = 0.01) -> list[Sa
 
 
 class Feed:
-    """The recorded samples as messages, cycled; each stamp is unique (``period`` apart)."""
+    """The recorded samples as messages (built once, reused), cycled; stamped by the caller."""
 
     def __init__(self, samples: Sequence[Sample]) -> None:
         from umlm_ros.nodes.conversions import joint_state_message, pose_stamped_message
@@ -360,8 +361,10 @@ class Endpoint:
         self.pose_pub = node.create_publisher(PoseStamped, f"{namespace}/target_pose",
                                               _reliable())
         self.received: dict[int, int] = {}  # stamp ns -> DDS reception time ns (wall clock)
+        # The node under test keeps its own QoS (depth 10 in, 10 out); this end listens with a
+        # deep queue, so that a pause of this process is not counted as the node's drop.
         self.subscription = node.create_subscription(
-            output_type, f"{namespace}/{output}", self._on_output, _reliable())
+            output_type, f"{namespace}/{output}", self._on_output, _reliable(LISTEN_DEPTH))
 
     def _on_output(self, msg: object, info: dict) -> None:
         from umlm_ros.nodes.conversions import stamp_ns_of
@@ -596,6 +599,12 @@ class CycleResult:
                    if low <= s <= high and s not in self.estimate_stamps)
 
     @property
+    def sustained(self) -> bool:
+        """Loaded, no "not reached" warning, and sim/wall within 2 % of the asked factor."""
+        return (self.loaded and self.not_reached == 0
+                and abs(self.sim_over_wall / self.real_time_factor - 1.0) <= TARGET_REAL_TIME)
+
+    @property
     def answered(self) -> int:
         """Estimates heard here."""
         return len(self.estimate_stamps)
@@ -612,13 +621,14 @@ def _listen(probe: Probe, result: CycleResult) -> None:
         result.clocks.append((_stamp_of_raw(raw), info.get("received_timestamp")
                               or time.time_ns()))
 
-    node.create_subscription(Clock, "/clock", on_clock, 10, raw=True)
+    # Deep queues: what this process misses must not count as the suite's.
+    node.create_subscription(Clock, "/clock", on_clock, _reliable(LISTEN_DEPTH), raw=True)
     node.create_subscription(JointState, f"{NAMESPACE}/joint_states",
-                             lambda raw: result.joint_stamps.add(_stamp_of_raw(raw)), 10,
-                             raw=True)
+                             lambda raw: result.joint_stamps.add(_stamp_of_raw(raw)),
+                             _reliable(LISTEN_DEPTH), raw=True)
     node.create_subscription(WrenchStamped, f"{NAMESPACE}/{ESTIMATE_TOPIC}",
-                             lambda raw: result.estimate_stamps.add(_stamp_of_raw(raw)), 10,
-                             raw=True)
+                             lambda raw: result.estimate_stamps.add(_stamp_of_raw(raw)),
+                             _reliable(LISTEN_DEPTH), raw=True)
 
 
 def suite_commands(layout: str, real_time_factor: float) -> list[list[str]]:
@@ -850,10 +860,11 @@ def main(argv: Sequence[str] | None = None) -> None:
           f"{100 * TARGET_REAL_TIME:g} %: {'yes' if abs(error) <= TARGET_REAL_TIME else 'NO'})")
     print("highest real-time factor, flat out: " + ", ".join(
         f"{_label(layout)} {run.sim_over_wall:.2f}" for layout, run in flat.items()))
-    print(f"at {100 * SUSTAIN_SHARE:g} % of it (sustained: no 'not reached' warning, loaded; "
-          "estimator keeping up: every sample answered): " + "; ".join(
+    print(f"at {100 * SUSTAIN_SHARE:g} % of it (sustained: loaded, no 'not reached' warning, "
+          f"sim/wall within {100 * TARGET_REAL_TIME:g} % of the factor; estimator keeping up: "
+          "every sample answered): " + "; ".join(
               f"{_label(layout)} {run.real_time_factor:g}: sustained "
-              f"{'yes' if run.not_reached == 0 and run.loaded else 'NO'}, keeping up "
+              f"{'yes' if run.sustained else 'NO'}, keeping up "
               f"{'yes' if run.unanswered == 0 else 'NO'}"
               for layout, run in sustained.items()))
     print(f"load average {os.getloadavg()[0]:.1f} after")

@@ -5,11 +5,11 @@ in one process, as rclcpp's component containers do for C++. By default each nod
 SingleThreadedExecutor of its own, on a thread of its own: a node that computes for a while
 (the planner, up to a second) delays only itself, and each node's callbacks stay mutually
 exclusive, as a MultiThreadedExecutor with one mutually exclusive callback group per node would
-have them. rclpy's MultiThreadedExecutor itself (``--executor multi``) costs a thread-pool
-round trip on every callback: with the suite's 1500 callbacks a second it left the simulator at
-0.34x real time, against 6x per node (``umlm_ros.nodes.launching.run_nodes``). Every node
-also runs alone (``ros2 run umlm_ros NAME``) and separate processes interoperate over the same
-topics.
+have them. rclpy's MultiThreadedExecutor itself (``--executor multi``) is the least
+predictable: flat out it left the simulator anywhere between 0.3x and 2.6x real time, with the
+machine's other load, and the estimator skipping half of the samples (``bench/pipeline.py``,
+docs/interfaces.md). Every node also runs alone (``ros2 run umlm_ros NAME``) and separate
+processes interoperate over the same topics.
 
 The ``--ros-args`` reach every node of the process: ``-p object:=cylinder`` and a params file's
 ``/**`` entry set the parameter on each node that declares it, ``-p use_sim_time:=true``

@@ -72,10 +72,11 @@ def run_nodes(
         ``per-node`` (default): each node on a SingleThreadedExecutor of its own, on a thread
         of its own, so a node that computes for a while (the planner) delays only itself, and
         each node's callbacks stay mutually exclusive. ``single``: one SingleThreadedExecutor
-        for all. ``multi``: one MultiThreadedExecutor. Measured with the composed suite
-        (``loading_cycle``, 2 cores): the simulator reaches 6.8x real time under ``single``
-        and 0.34x under ``multi`` (rclpy's MultiThreadedExecutor spends a thread-pool round
-        trip on every callback, 1500 a second here); ``bench/pipeline.py`` compares them.
+        for all. ``multi``: one MultiThreadedExecutor. ``bench/pipeline.py`` compares them
+        (docs/interfaces.md, ``bringup``): flat out, ``single`` and ``multi`` starve the
+        estimator (it skips about half of the samples), and ``multi`` left the simulator
+        anywhere between 0.3x and 2.6x real time; ``per-node`` answers every sample at 80 %
+        of its flat-out factor.
     until : callable, optional
         Checked between waits; once it returns an exit code, the process ends with it (a tool
         that runs the nodes for one job, like ``loading_cycle``).
