@@ -21,32 +21,10 @@ EXIT_TIMEOUT_S = 15.0
 
 
 def test_the_node_process_publishes_and_exits_cleanly_on_sigint(ros_context):
-    process = subprocess.Popen(
-        COMMAND + ['-r', '__ns:=/process_test', '-p', 'real_time_factor:=1.0'],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )
-    probe = rclpy.create_node('process_probe', context=ros_context)
-    executor = SingleThreadedExecutor(context=ros_context)
-    try:
-        executor.add_node(probe)
-        received = []
-        probe.create_subscription(JointState, '/process_test/joint_states', received.append, 10)
-        deadline = time.monotonic() + START_TIMEOUT_S
-        while not received and process.poll() is None and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-        assert received, f'no joint_states from the process (exit code {process.poll()})'
-        assert 'theta1' in received[0].name
-        process.send_signal(signal.SIGINT)
-        _, stderr = process.communicate(timeout=EXIT_TIMEOUT_S)
-        assert process.returncode == 0, stderr
-        assert 'Traceback' not in stderr, stderr
-        assert 'capacity' in stderr  # main() reports on the way out
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.communicate()
-        executor.shutdown()
-        probe.destroy_node()
+    received, stderr = _run_until_first_joint_states([], ros_context, '/process_test')
+    assert 'theta1' in received[0].name
+    assert 'Traceback' not in stderr, stderr
+    assert 'capacity' in stderr  # main() reports on the way out
 
 
 def test_a_refused_parameter_makes_the_process_exit_non_zero_naming_it():
@@ -60,7 +38,10 @@ def test_a_refused_parameter_makes_the_process_exit_non_zero_naming_it():
 
 
 def _run_until_first_joint_states(extra_args, ros_context, namespace):
-    """Start the node with ``extra_args``, wait for joint_states, SIGINT it; return stderr."""
+    """Start the node with ``extra_args``, wait for joint_states, SIGINT it.
+
+    Returns the joint_states received and the process's stderr.
+    """
     process = subprocess.Popen(
         COMMAND + ['-r', f'__ns:={namespace}', '-p', 'real_time_factor:=1.0'] + extra_args,
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -78,7 +59,7 @@ def _run_until_first_joint_states(extra_args, ros_context, namespace):
         _, stderr = process.communicate(timeout=EXIT_TIMEOUT_S)
         assert received, f'no joint_states (exit code {process.returncode}): {stderr}'
         assert process.returncode == 0, stderr
-        return stderr
+        return received, stderr
     finally:
         if process.poll() is None:
             process.kill()
@@ -91,7 +72,7 @@ def test_params_file_is_used_and_an_unused_override_is_one_warning(ros_context, 
     typo = tmp_path / 'typo.yaml'
     typo.write_text('/**:\n  ros__parameters:\n    arm:\n      l77: 0.2\n'
                     '    objects:\n      sphere_mass: 0.61\n')
-    stderr = _run_until_first_joint_states(
+    _, stderr = _run_until_first_joint_states(
         ['--params-file', str(default_config_path()), '--params-file', str(typo)],
         ros_context, '/params_test')
     warnings = [line for line in stderr.splitlines() if 'not used by any node' in line]
@@ -101,7 +82,7 @@ def test_params_file_is_used_and_an_unused_override_is_one_warning(ros_context, 
 
 
 def test_the_packaged_params_file_leaves_nothing_unused(ros_context):
-    stderr = _run_until_first_joint_states(
+    _, stderr = _run_until_first_joint_states(
         ['--params-file', str(default_config_path())], ros_context, '/packaged_test')
     assert 'not used by any node' not in stderr, stderr
 
