@@ -50,6 +50,7 @@ PHALANGES = tuple(f"{side}_{index}" for side in ("left", "right") for index in (
 LISTEN = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STATE = QoSProfile(depth=10)
+RECORDER_CATCH_UP_S = 2.0  # longest wait for the recorder to have the last phase, s (wall)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -315,8 +316,31 @@ def main(args: Sequence[str] | None = None) -> int:
         factories.insert(0, make_recorder)  # first: it subscribes as early as it can
     print(f"loading_cycle: the {options.object}, gripper group {options.gripper_group}, "
           f"real_time_factor {options.real_time_factor:g}", flush=True)
-    code = run_nodes(argv, factories, PROCESS_NAME, executor=options.executor,
-                     until=lambda: driver[0].verdict(started) if driver else None)
+    verdict: list[int] = []
+
+    def until() -> int | None:
+        """Return the driver's verdict, once the recorder has every phase the driver saw.
+
+        Both hear ``phase`` from the same publisher; without the wait the process could end
+        between the driver's last phase and the recorder's (the bag then lacked the final IDLE
+        about one run in ten).
+        """
+        if not driver:
+            return None
+        if not verdict:
+            code = driver[0].verdict(started)
+            if code is None:
+                return None
+            verdict.append(code)
+            verdict.append(time.monotonic() + RECORDER_CATCH_UP_S)
+        if recorder and time.monotonic() < verdict[1]:
+            # One dict lookup (the recorder's thread may be adding a topic meanwhile).
+            entry = recorder[0].recorded.get(f"{driver[0].get_namespace()}/phase")
+            if (entry.count if entry is not None else 0) < len(driver[0].log.entered):
+                return None
+        return verdict[0]
+
+    code = run_nodes(argv, factories, PROCESS_NAME, executor=options.executor, until=until)
     # The driver and recorder nodes, freed before the interpreter's finalization (run_nodes).
     driver.clear()
     recorder.clear()
