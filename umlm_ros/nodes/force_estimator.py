@@ -8,9 +8,12 @@ Default namespace ``/umlm``; every name is relative except ``/diagnostics``, so
 ``--ros-args -r __ns:=/other`` moves the whole interface (docs/interfaces.md, section
 ``force_estimator``).
 
-One estimate per ``joint_states`` message, published at once with that message's stamp: a
-replay of the same ``joint_states`` and ``target_pose`` gives the same estimates. The phase
-(``phase``) is not read: what the motor observes is decided from the measured slider travel.
+One estimate per ``joint_states`` message, published at once with that message's stamp, made
+with the newest ``target_pose`` stamped before it: the work on each message is
+:class:`~umlm_ros.nodes.estimation.StampedEstimator`'s, which ``replay_estimator`` runs over a
+recorded bag, so a replay of the same ``joint_states`` and ``target_pose`` gives the same
+estimates bit for bit. The phase (``phase``) is not read: what the motor observes is decided
+from the measured slider travel.
 
 Parameters: the node's own (:data:`PARAMETERS`) and every UMLM parameter of the packaged
 ``config/umlm.yaml``, declared read-only from the model's schema
@@ -24,7 +27,7 @@ from __future__ import annotations
 import collections
 import math
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -40,26 +43,17 @@ from umlm_ros.model.estimator import (
     FROM_MOTOR,
     FROM_SPRINGS,
     HELD,
-    JOINT_NAMES,
     KNOWN_OBJECTS,
     OPEN,
-    PHALANX_FRAMES,
     SHAPED_OBJECTS,
     SIDES,
     EstimatorOptions,
     ForceEstimate,
-    GripperForceEstimator,
-    JointSample,
     ObjectGeometry,
 )
-from umlm_ros.nodes.conversions import (
-    joint_state_by_name,
-    pose_from_message,
-    stamp_ns_of,
-    time_message,
-    wrench_stamped_message,
-)
+from umlm_ros.nodes.conversions import time_message
 from umlm_ros.nodes.errors import CommandError, ConfigurationError, MeasurementError
+from umlm_ros.nodes.estimation import StampedEstimate, StampedEstimator
 from umlm_ros.nodes.launching import run_nodes
 from umlm_ros.nodes.parameters import (
     NodeParameter,
@@ -78,7 +72,6 @@ ESTIMATED_WRENCH_TOPIC = "estimated_wrench/{name}"  # name: left_1 ... right_3
 GRASP_UNIFORMITY_TOPIC = "grasp_uniformity"
 DIAGNOSTICS_TOPIC = "/diagnostics"
 
-WORLD_FRAME = "world"
 WRENCH_NAMES = tuple(f"{side}_{index}" for side in SIDES for index in (1, 2, 3))
 """Topic suffixes, in :data:`~umlm_ros.model.estimator.PHALANX_FRAMES` order."""
 QOS_DEPTH = 10
@@ -134,6 +127,33 @@ PARAMETERS: dict[str, NodeParameter] = {
     )
 }
 
+def estimator_options(values: Mapping[str, object]) -> EstimatorOptions:
+    """Return the estimator's settings from the node's parameter values by name.
+
+    The node calls it with its declared values and ``replay_estimator`` with those of a params
+    file, so both build the estimator alike. Ranges are the caller's to check (rclpy checks the
+    node's against each :data:`PARAMETERS` descriptor).
+
+    Raises
+    ------
+    ConfigurationError
+        For a ``contact_model`` or ``object`` that is not one of the allowed names.
+    """
+    if values["contact_model"] not in CONTACT_MODELS:
+        raise PARAMETERS["contact_model"].refused(values["contact_model"])
+    if values["object"] not in KNOWN_OBJECTS:
+        raise PARAMETERS["object"].refused(values["object"])
+    return EstimatorOptions(
+        contact_model=values["contact_model"],
+        object_name=values["object"],
+        contact_tolerance=values["contact_tolerance"],
+        free_closing_torque=values["free_closing_torque"],
+        slider_stop_margin=values["slider_stop_margin"],
+        joint_stop_tolerance=values["joint_stop_tolerance"],
+        home_theta1=values["home_theta1"],
+    )
+
+
 _SOURCE_TEXT = {
     FROM_SPRINGS: "input torque from the spring deflections",
     FROM_MOTOR: "input torque from the motor (slider travelling)",
@@ -165,14 +185,14 @@ class ForceEstimator(Node):
         try:
             self.params = declare_umlm_parameters(self)
             self.options, self.diagnostics_period = self._read_parameters()
-            self.estimator = GripperForceEstimator(self.params, self.options)
+            self.stamped = StampedEstimator(self.params, self.options)
         except ConfigurationError:
             self.destroy_node()
             raise
         except ModelError as error:
             self.destroy_node()
             raise ConfigurationError(f"the UMLM parameters are refused: {error}") from error
-        self.target: ObjectGeometry | None = None
+        self.estimator = self.stamped.estimator
         self.last_estimate: ForceEstimate | None = None
         self._held_since: list[int | None] = [None, None]
         self._last_diagnostics: tuple[int, tuple] | None = None
@@ -186,8 +206,10 @@ class ForceEstimator(Node):
         self._wrench_msgs = [WrenchStamped() for _ in WRENCH_NAMES]
         self._uniformity_pub = self.create_publisher(Float64, GRASP_UNIFORMITY_TOPIC, qos)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos)
-        self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_states, qos)
+        # target_pose first: where both have a message waiting, the executor takes them in
+        # this order, so the target is kept before the joint state that may need it.
         self.create_subscription(PoseStamped, TARGET_POSE_TOPIC, self._on_target_pose, qos)
+        self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_states, qos)
         self.get_logger().info(
             f"estimating with {self._contact_text()}, gripper group "
             f"{self.params.gripper_group!r}, free-closing torque "
@@ -196,24 +218,18 @@ class ForceEstimator(Node):
     def on_exit(self) -> None:
         """Log how many estimates the node made and what it dropped (on the way out)."""
         rclpy.logging.get_logger(NODE_NAME).info(
-            f"{self.estimates} estimates; dropped {dict(self.rejected) or 'none'}")
+            f"{self.estimates} estimates; dropped {dict(self.rejected) or 'none'}; "
+            f"{self.stamped.late_targets} late {TARGET_POSE_TOPIC}")
+
+    @property
+    def target(self) -> ObjectGeometry | None:
+        """The target received last (None before the first)."""
+        return self.stamped.target
 
     # ------------------------------------------------------------------ start-up
     def _read_parameters(self) -> tuple[EstimatorOptions, float]:
         values = {name: declare(self, spec) for name, spec in PARAMETERS.items()}
-        if values["contact_model"] not in CONTACT_MODELS:
-            raise PARAMETERS["contact_model"].refused(values["contact_model"])
-        if values["object"] not in KNOWN_OBJECTS:
-            raise PARAMETERS["object"].refused(values["object"])
-        options = EstimatorOptions(
-            contact_model=values["contact_model"],
-            object_name=values["object"],
-            contact_tolerance=values["contact_tolerance"],
-            free_closing_torque=values["free_closing_torque"],
-            slider_stop_margin=values["slider_stop_margin"],
-            joint_stop_tolerance=values["joint_stop_tolerance"],
-            home_theta1=values["home_theta1"],
-        )
+        options = estimator_options(values)
         if options.contact_model == "object" and not options.shaped:
             self.get_logger().warning(
                 f"object {options.object_name!r} has no contact shape (object contacts know "
@@ -244,42 +260,30 @@ class ForceEstimator(Node):
 
     # ------------------------------------------------------------------ callbacks
     def _read_target(self, msg: PoseStamped) -> ObjectGeometry:
-        position, quat_wxyz = pose_from_message(msg, WORLD_FRAME)
-        name = self.options.object_name if self.options.shaped else "sphere"
-        return ObjectGeometry.from_pose(name, self.params.objects, position, quat_wxyz)
+        return self.stamped.read_target(msg)
 
     def _on_target_pose(self, msg: PoseStamped) -> None:
-        target = self._parse_or_drop(TARGET_POSE_TOPIC, self._read_target, msg)
-        if target is not None:
-            self.target = target
-
-    def _estimate(self, msg: JointState) -> ForceEstimate:
-        fields = joint_state_by_name(msg, JOINT_NAMES)
-        sample = JointSample.from_joints(fields["position"], fields["effort"])
-        return self.estimator.estimate(sample, self.target)
+        self._parse_or_drop(TARGET_POSE_TOPIC, self.stamped.add_target, msg)
 
     def _on_joint_states(self, msg: JointState) -> None:
-        estimate = self._parse_or_drop(JOINT_STATES_TOPIC, self._estimate, msg)
-        if estimate is None:
+        result = self._parse_or_drop(JOINT_STATES_TOPIC, self.stamped.estimate, msg)
+        if result is None:
             return
-        stamp = stamp_ns_of(msg.header.stamp)
         try:
-            self._publish(estimate, msg)
-            self._diagnose(estimate, stamp)
+            self._publish(result)
+            self._diagnose(result.estimate, result.stamp_ns)
         except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
             self.get_logger().error(f"publishing the estimate failed: {error!r}")
             return
         self.estimates += 1
-        self.last_estimate = estimate
+        self.last_estimate = result.estimate
 
     # ------------------------------------------------------------------ output
-    def _publish(self, estimate: ForceEstimate, source: JointState) -> None:
-        force, torque = self.estimator.wrenches(estimate)
-        stamp = stamp_ns_of(source.header.stamp)
-        for row, (frame, publisher, msg) in enumerate(zip(
-                PHALANX_FRAMES, self._wrench_pubs, self._wrench_msgs, strict=True)):
-            publisher.publish(wrench_stamped_message(stamp, frame, force[row], torque[row], msg))
-        self._uniformity_pub.publish(Float64(data=float(estimate.uniformity)))
+    def _publish(self, result: StampedEstimate) -> None:
+        for publisher, msg in zip(self._wrench_pubs, self.stamped.wrench_messages(
+                result, self._wrench_msgs), strict=True):
+            publisher.publish(msg)
+        self._uniformity_pub.publish(Float64(data=float(result.estimate.uniformity)))
 
     def _finger_status(self, side: int, estimate: ForceEstimate, stamp: int) -> DiagnosticStatus:
         finger = estimate.fingers[side]
@@ -314,9 +318,13 @@ class ForceEstimator(Node):
         level, message = DiagnosticStatus.OK, self._contact_text()
         if self.options.contact_model == "object" and estimate.contact_model == "midpoint":
             level = DiagnosticStatus.WARN
-            message = (f"midpoint contacts: no {TARGET_POSE_TOPIC} received yet"
-                       if self.options.shaped else
-                       f"midpoint contacts: {self.options.object_name} has no contact shape")
+            if not self.options.shaped:
+                message = f"midpoint contacts: {self.options.object_name} has no contact shape"
+            elif self.target is None:
+                message = f"midpoint contacts: no {TARGET_POSE_TOPIC} received yet"
+            else:
+                message = (f"midpoint contacts: no {TARGET_POSE_TOPIC} stamped before the "
+                           "joint state (its stamp must be on the joint states' clock)")
         motor = estimate.motor_input_torque
         values = {
             "contact_model": estimate.contact_model,
@@ -324,6 +332,7 @@ class ForceEstimator(Node):
             "motor_input_torque_Nm": "not observable" if motor is None else f"{motor:.4f}",
             "grasp_uniformity": f"{estimate.uniformity:.4f}",
             "estimates": str(self.estimates + 1),
+            f"late_{TARGET_POSE_TOPIC}": str(self.stamped.late_targets),
             **{f"dropped_{topic}": str(count) for topic, count in sorted(self.rejected.items())},
         }
         return _status(level, f"{NODE_NAME}: estimator", message, values)
