@@ -436,3 +436,30 @@ def test_beside_hardware_sim_the_estimate_tracks_the_simulated_contact_wrench(
         executor.shutdown()
         for node in (probe, estimator, sim):
             node.destroy_node()
+
+
+def test_targets_waiting_in_the_queue_are_taken_before_the_joint_state(make_estimator):
+    """Five targets and then a joint state, all waiting when the executor wakes: the estimate
+    uses the newest target stamped before it (the fifth, on the face), not the first."""
+    harness = make_estimator()
+    node = harness.node
+    sample = sample_at(0.15, (1.05, 0.0, 0.0), tau1=0.1)
+    origin, x_axis, y_axis, _ = node.estimator.finger_frames(sample.theta0, 0.0)[0]
+    a1 = sample.left_alpha[0]
+    point = (0.5 * PARAMS.finger.l18 * link_direction(a1)
+             + (0.005 + 0.5 * PARAMS.objects.sphere_diameter) * link_direction_derivative(a1))
+    centre = origin + point[0] * x_axis + point[1] * y_axis
+    wrenches = wrench_topics(harness)
+    targets = harness.probe.create_publisher(PoseStamped, '/umlm/target_pose', 100)
+    joints = harness.probe.create_publisher(JointState, '/umlm/joint_states', 10)
+    assert harness.spin_until(lambda: targets.get_subscription_count() >= 1
+                              and joints.get_subscription_count() >= 1)
+    for stamp in range(1, 6):
+        offset = 0.0 if stamp == 5 else 0.3
+        targets.publish(pose_stamped_message(stamp, 'world', centre + offset,
+                                             [1.0, 0.0, 0.0, 0.0]))
+    joints.publish(joint_state(sample, 10))
+    received = wait_for_all(harness, wrenches, 10)
+    assert node.last_estimate.left.touching.tolist() == [True, False, False]
+    assert -float(vector_of(received['left_1'].wrench.force) @ node.estimator.normals[0]) > 0
+    assert node.stamped.late_targets == 0

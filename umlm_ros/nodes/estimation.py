@@ -7,20 +7,20 @@ and returns each estimate with the ``WrenchStamped`` messages the node publishes
 replay reproduces the recorded estimates bit for bit.
 
 **Which target a joint state is paired with.** The estimate of a joint state stamped t uses
-the newest ``target_pose`` stamped strictly before t, from the last :data:`TARGET_HISTORY`
-targets received; none (midpoint contacts) if no target received is stamped before t. The
-choice depends on the stamps only, not on which message happened to arrive first, so a
-replay that knows every target makes the same choice. "Strictly before" because hardware_sim
-publishes ``sim/object_pose`` after ``joint_states`` of the same stamp: the pose of the same
-stamp is nearly always still on its way when the joint state is estimated (measured on a
-recorded cycle of the node that used the latest pose received: 0 of 559 estimates with
-contact used the pose of the same stamp, 91 even the one two periods old), while the pose one
-period (10 ms of simulation) earlier has long arrived. A target stamped before an estimate
-already made, which that estimate would have used, arrived too late for it:
-:attr:`StampedEstimator.late_targets` counts them (the node reports it in its diagnostics);
-only those estimates differ from a replay. A target's stamp must therefore be on the joint
-states' clock (simulation time under hardware_sim); a stamp of 0 (unstamped) always counts as
-before.
+the newest ``target_pose`` stamped strictly before t among the targets received; none
+(midpoint contacts) if no target received is stamped before t. The choice depends on the
+stamps only, not on which message happened to arrive first, so a replay that knows every
+target makes the same choice. "Strictly before" because hardware_sim publishes
+``sim/object_pose`` after ``joint_states`` of the same stamp: the pose of the same stamp is
+nearly always still on its way when the joint state is estimated (measured on a recorded
+cycle of the node that used the latest pose received: 0 of 559 estimates with contact used
+the pose of the same stamp, 91 even the one two periods old), while the pose one period (10 ms
+of simulation) earlier has long arrived. The node takes every target waiting in its queue
+before it estimates a joint state. A target stamped before an estimate already made, which
+that estimate would have used, arrived too late for it: :attr:`StampedEstimator.late_targets`
+counts them (the node reports it in its diagnostics); such estimates, and those of a target
+the node never received, differ from a replay. A target's stamp must be on the joint states'
+clock (simulation time under hardware_sim); a stamp of 0 (unstamped) always counts as before.
 """
 
 from __future__ import annotations
@@ -50,10 +50,11 @@ from umlm_ros.nodes.conversions import (
 )
 
 WORLD_FRAME = "world"
-TARGET_HISTORY = 32
-"""Targets kept to pair joint states with (0.32 s of hardware_sim's 100 Hz poses): more than
-the node's subscription queues hold, so a joint state the executor takes late still finds
-the target stamped before it."""
+TARGET_HISTORY = 128
+"""Most targets kept to pair joint states with: more than the node's ``target_pose`` queue
+holds (100), so that after a stall the target stamped before a joint state is still here.
+Targets received before the one the latest estimate used are let go (joint states come in
+stamp order), so it holds the target in use and those stamped after it."""
 
 
 @dataclass(frozen=True)
@@ -177,6 +178,8 @@ class StampedEstimator:
         estimate = self.estimator.estimate(sample, None if target is None else target.geometry)
         force, torque = self.estimator.wrenches(estimate)
         target_stamp = None if target is None else target.stamp_ns
+        while target is not None and self._targets[0].stamp_ns < target.stamp_ns:
+            self._targets.popleft()
         self._last_estimate = (stamp, target_stamp)
         return StampedEstimate(stamp, estimate, target_stamp, force, torque)
 

@@ -32,6 +32,7 @@ from collections.abc import Callable, Mapping
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -75,6 +76,10 @@ DIAGNOSTICS_TOPIC = "/diagnostics"
 WRENCH_NAMES = tuple(f"{side}_{index}" for side in SIDES for index in (1, 2, 3))
 """Topic suffixes, in :data:`~umlm_ros.model.estimator.PHALANX_FRAMES` order."""
 QOS_DEPTH = 10
+TARGET_QOS_DEPTH = 100
+"""Keep-last depth of ``target_pose`` (1 s of hardware_sim's poses): deeper than
+``joint_states``' queue, so that after a stall of the executor the target stamped before the
+oldest joint state still waiting is still there to take (:meth:`ForceEstimator._take_targets`)."""
 
 PARAMETERS: dict[str, NodeParameter] = {
     item.name: item
@@ -206,9 +211,10 @@ class ForceEstimator(Node):
         self._wrench_msgs = [WrenchStamped() for _ in WRENCH_NAMES]
         self._uniformity_pub = self.create_publisher(Float64, GRASP_UNIFORMITY_TOPIC, qos)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos)
-        # target_pose first: where both have a message waiting, the executor takes them in
-        # this order, so the target is kept before the joint state that may need it.
-        self.create_subscription(PoseStamped, TARGET_POSE_TOPIC, self._on_target_pose, qos)
+        target_qos = QoSProfile(depth=TARGET_QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.VOLATILE)
+        self._target_sub = self.create_subscription(
+            PoseStamped, TARGET_POSE_TOPIC, self._on_target_pose, target_qos)
         self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_states, qos)
         self.get_logger().info(
             f"estimating with {self._contact_text()}, gripper group "
@@ -265,7 +271,28 @@ class ForceEstimator(Node):
     def _on_target_pose(self, msg: PoseStamped) -> None:
         self._parse_or_drop(TARGET_POSE_TOPIC, self.stamped.add_target, msg)
 
+    def _take_targets(self) -> None:
+        """Keep every ``target_pose`` already waiting in the subscription's queue.
+
+        The executor hands a subscription's messages over one per wait, in turn with the
+        joint states: after a stall the target stamped before a joint state may still be
+        queued behind it. rclpy has no public take; this is what its executor calls
+        (``Executor._take_subscription``), on this node's own callback thread.
+        """
+        subscription = self._target_sub
+        try:
+            with subscription.handle:
+                for _ in range(TARGET_QOS_DEPTH):
+                    taken = subscription.handle.take_message(subscription.msg_type,
+                                                             subscription.raw)
+                    if taken is None:
+                        return
+                    self._on_target_pose(taken[0])
+        except InvalidHandle:  # destroyed on the way out
+            return
+
     def _on_joint_states(self, msg: JointState) -> None:
+        self._take_targets()
         result = self._parse_or_drop(JOINT_STATES_TOPIC, self.stamped.estimate, msg)
         if result is None:
             return
