@@ -36,6 +36,7 @@ def test_every_recorded_estimate_is_reproduced_and_the_error_table_printed(cycle
     assert (differing, unmatched) == (0, 0)
     assert reproduced > 1000  # the whole cycle: about 15 s at 100 Hz
     assert 'every recorded estimate reproduced exactly' in out
+    assert re.search(r"the node's last diagnostics: \d+ target", out)
     rows = re.findall(r'^  (GRASP|LOCKED|LIFT|HOLD)\s+(\w+)\s+(\d+)\s+([\d.]+)\s+([\d.]+)\s+'
                       r'([\d.]+)\s+([\d.]+)', out, re.M)
     assert len(rows) == 24  # 4 phases x 6 phalanges

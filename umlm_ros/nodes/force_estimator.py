@@ -132,6 +132,7 @@ PARAMETERS: dict[str, NodeParameter] = {
     )
 }
 
+
 def estimator_options(values: Mapping[str, object]) -> EstimatorOptions:
     """Return the estimator's settings from the node's parameter values by name.
 
@@ -213,6 +214,8 @@ class ForceEstimator(Node):
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos)
         target_qos = QoSProfile(depth=TARGET_QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                                 durability=DurabilityPolicy.VOLATILE)
+        # target_pose first: where both have a message waiting, the executor takes the target
+        # first; _take_targets takes those still queued behind it.
         self._target_sub = self.create_subscription(
             PoseStamped, TARGET_POSE_TOPIC, self._on_target_pose, target_qos)
         self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_states, qos)
@@ -222,7 +225,7 @@ class ForceEstimator(Node):
             f"{self.options.free_closing_torque:g} N*m")
 
     def on_exit(self) -> None:
-        """Log how many estimates the node made and what it dropped (on the way out)."""
+        """Log the estimates made, the messages dropped and the late targets (on the way out)."""
         rclpy.logging.get_logger(NODE_NAME).info(
             f"{self.estimates} estimates; dropped {dict(self.rejected) or 'none'}; "
             f"{self.stamped.late_targets} late {TARGET_POSE_TOPIC}")

@@ -15,7 +15,8 @@ node runs on each message. Then:
    (the node did not receive them). Those are not fed: the estimator keeps the last
    observable input torque, so the replay follows only the samples the node estimated.
    Targets are fed in stamp order; the estimator pairs each joint state with the newest target
-   stamped before it, as the node does.
+   stamped before it, as the node does. The node's own count of targets that came too late
+   (``late_target_pose`` of its last ``/diagnostics``) is printed beside.
 2. **Error table.** Per phase (GRASP, LOCKED, LIFT, HOLD, from the recorded ``phase`` by bag
    time) and phalanx, the median and 95th percentile of the absolute and relative error of the
    recorded pressing force against the simulator's ``sim/contact_wrench`` of the same stamp
@@ -44,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
@@ -74,6 +76,9 @@ MIN_RELATIVE_FORCE_N = 1.0
 """Simulated pressing force below which no relative error is taken (N)."""
 GROUND_TRUTH_TOPIC = "sim/contact_wrench/{name}"
 PHASE_TOPIC = "phase"
+DIAGNOSTICS_TOPIC = "/diagnostics"
+ESTIMATOR_STATUS = f"{NODE_NAME}: estimator"
+LATE_TARGETS_KEY = "late_target_pose"
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -172,6 +177,7 @@ class Recording:
     estimates: dict[int, dict[str, list[WrenchStamped]]] = field(default_factory=dict)
     ground_truth: dict[int, dict[str, WrenchStamped]] = field(default_factory=dict)
     phases: list[tuple[int, str]] = field(default_factory=list)  # (bag time, phase)
+    late_targets: str | None = None  # the node's last diagnostics' late_target_pose
 
 
 def read_recording(bag: Path, namespace: str, target_topic: str) -> Recording:
@@ -181,7 +187,7 @@ def read_recording(bag: Path, namespace: str, target_topic: str) -> Recording:
     estimated = {prefix + ESTIMATED_WRENCH_TOPIC.format(name=name): name
                  for name in WRENCH_NAMES}
     simulated = {prefix + GROUND_TRUTH_TOPIC.format(name=name): name for name in WRENCH_NAMES}
-    wanted = {joints, target, prefix + PHASE_TOPIC, *estimated, *simulated}
+    wanted = {joints, target, prefix + PHASE_TOPIC, DIAGNOSTICS_TOPIC, *estimated, *simulated}
     out = Recording()
     with AnyReader([bag], default_typestore=jazzy_typestore()) as reader:
         connections = [c for c in reader.connections if c.topic in wanted]
@@ -199,6 +205,11 @@ def read_recording(bag: Path, namespace: str, target_topic: str) -> Recording:
                 msg = deserialize_message(data, WrenchStamped)
                 out.ground_truth.setdefault(stamp_ns_of(msg.header.stamp), {})[
                     simulated[topic]] = msg
+            elif topic == DIAGNOSTICS_TOPIC:
+                for status in deserialize_message(data, DiagnosticArray).status:
+                    if status.name == ESTIMATOR_STATUS:
+                        values = {item.key: item.value for item in status.values}
+                        out.late_targets = values.get(LATE_TARGETS_KEY, out.late_targets)
             else:
                 out.phases.append((bag_time, deserialize_message(data, String).data))
     return out
@@ -388,6 +399,9 @@ def main(args: Sequence[str] | None = None) -> int:
           f"{result.outside} outside the recorded joint states")
     if result.first_differing_ns is not None:
         print(f"  first differing estimate: stamp {result.first_differing_ns / 1e9:.3f} s")
+    if recording.late_targets is not None:
+        print(f"  the node's last diagnostics: {recording.late_targets} target(s) arrived after "
+              "an estimate that would have used them")
     stamped = StampedEstimator(params, estimator)
     print(format_table(error_table(recording, stamped.estimator.normals)))
     if result.exact:
