@@ -11,16 +11,17 @@ the newest ``target_pose`` stamped strictly before t among the targets received;
 (midpoint contacts) if no target received is stamped before t. The choice depends on the
 stamps only, not on which message happened to arrive first, so a replay that knows every
 target makes the same choice. "Strictly before" because hardware_sim publishes
-``sim/object_pose`` after ``joint_states`` of the same stamp: the pose of the same stamp is
-nearly always still on its way when the joint state is estimated (measured on a recorded
-cycle of the node that used the latest pose received: 0 of 559 estimates with contact used
-the pose of the same stamp, 91 even the one two periods old), while the pose one period (10 ms
-of simulation) earlier has long arrived. The node takes every target waiting in its queue
-before it estimates a joint state. A target stamped before an estimate already made, which
-that estimate would have used, arrived too late for it: :attr:`StampedEstimator.late_targets`
-counts them (the node reports it in its diagnostics); such estimates, and those of a target
-the node never received, differ from a replay. A target's stamp must be on the joint states'
-clock (simulation time under hardware_sim); a stamp of 0 (unstamped) always counts as before.
+``sim/object_pose`` microseconds after ``joint_states`` of the same stamp: whether that pose is
+there when the joint state is estimated is a race (measured over a recorded cycle: absent at
+221 of 1669 estimates, present at the others; the node before, which used the latest pose
+received, used it for 0 of 559 estimates with contact, and the pose two periods old for 91),
+while the pose one period (10 ms of simulation) earlier is there (1668 of 1668). The node
+takes every target waiting in its queue before it estimates a joint state. A target stamped
+before an estimate already made, which that estimate would have used, arrived too late for
+it: :attr:`StampedEstimator.late_targets` counts them (the node reports it in its
+diagnostics); such estimates, and those of a target the node never received, differ from a
+replay. A target's stamp must be on the joint states' clock (simulation time under
+hardware_sim); a stamp of 0 (unstamped) always counts as before.
 """
 
 from __future__ import annotations
