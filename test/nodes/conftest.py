@@ -3,7 +3,9 @@
 test/conftest.py has already set a random ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE.
 """
 
+import re
 import time
+from pathlib import Path
 
 import pytest
 import rclpy
@@ -232,3 +234,21 @@ def planner_harness(ros_context):
         executor.shutdown()
         probe.destroy_node()
         node.destroy_node()
+
+
+# A parameter row of docs/interfaces.md: | `name` | type | default | allowed | meaning |
+_PARAMETER_ROW = re.compile(
+    r'^\| `([^`]+)` \| (?:double|integer|string|bool)(?:\[\d*\])? \|', re.MULTILINE)
+
+
+@pytest.fixture
+def documented_parameters():
+    """The parameter names in a node's section of docs/interfaces.md, to compare both ways with
+    what the node declares (a row the node no longer declares is an error too)."""
+    docs = (Path(__file__).resolve().parents[2] / 'docs' / 'interfaces.md').read_text()
+
+    def of(node_name: str) -> set[str]:
+        section = docs.split(f'### `{node_name}`', 1)[1].split('\n### ', 1)[0]
+        return set(_PARAMETER_ROW.findall(section))
+
+    return of

@@ -369,11 +369,10 @@ def test_a_shapeless_object_falls_back_to_midpoints(ros_context):
         node.destroy_node()
 
 
-def test_docs_list_every_parameter_and_topic_of_the_node():
+def test_docs_list_every_parameter_and_topic_of_the_node(documented_parameters):
     docs = (Path(__file__).resolve().parents[2] / 'docs' / 'interfaces.md').read_text()
     section = docs.split('### `force_estimator`', 1)[1].split('\n## ', 1)[0]
-    for name in PARAMETERS:
-        assert f'| `{name}` |' in section, name
+    assert documented_parameters('force_estimator') == set(PARAMETERS)
     names = [value for key, value in vars(force_estimator).items() if key.endswith('_TOPIC')]
     assert len(names) == 5
     for name in names:

@@ -444,11 +444,11 @@ def test_a_physics_failure_is_not_fatal_when_the_scene_diverges(make_sim):
     assert rclpy.ok(context=sim.context)
 
 
-def test_docs_list_every_parameter_topic_and_service_of_the_node():
+def test_docs_list_every_parameter_topic_and_service_of_the_node(documented_parameters):
     docs = (Path(__file__).resolve().parents[2] / 'docs' / 'interfaces.md').read_text()
     section = docs.split('### `hardware_sim`', 1)[1].split('\n## ', 1)[0]
-    for name in PARAMETERS:
-        assert f'| `{name}` |' in section, name
+    # gripper_group is a UMLM parameter, shown in the node's table because users set it there.
+    assert documented_parameters('hardware_sim') == {*PARAMETERS, 'gripper_group'}
     names = [value for key, value in vars(hardware_sim).items()
              if key.endswith(('_TOPIC', '_SERVICE'))]
     assert len(names) == 9

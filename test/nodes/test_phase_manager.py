@@ -142,7 +142,7 @@ def test_a_bad_parameter_is_refused_by_name(ros_context):
         PhaseManager(context=ros_context, parameter_overrides=parameters(grasp_speed=5.0))
 
 
-def test_docs_list_every_parameter_topic_and_service_of_the_node():
+def test_docs_list_every_parameter_topic_and_service_of_the_node(documented_parameters):
     from pathlib import Path
 
     from umlm_ros.model.phases import PhaseSettings
@@ -152,8 +152,7 @@ def test_docs_list_every_parameter_topic_and_service_of_the_node():
     docs = (Path(__file__).resolve().parents[2] / 'docs' / 'interfaces.md').read_text()
     section = docs.split('### `phase_manager`', 1)[1].split('\n### ', 1)[0]
     names = list(phase_manager.PARAMETERS) + [p.name for p in settings_parameters(PhaseSettings)]
-    for name in names:
-        assert f'| `{name}` |' in section, name
+    assert documented_parameters('phase_manager') == set(names)
     for key, value in vars(phase_manager).items():
         if key.endswith(('_TOPIC', '_SERVICE')):
             shown = value.replace('{name}', '{left,right}_{1,2,3}')

@@ -100,15 +100,14 @@ def test_a_bad_parameter_is_refused_by_name(ros_context, values, named):
         VehicleArmPlannerNode(context=ros_context, parameter_overrides=parameters(**values))
 
 
-def test_docs_list_every_parameter_and_topic_of_the_node():
+def test_docs_list_every_parameter_and_topic_of_the_node(documented_parameters):
     from pathlib import Path
 
     from umlm_ros.nodes import vehicle_arm_planner
 
     docs = (Path(__file__).resolve().parents[2] / 'docs' / 'interfaces.md').read_text()
     section = docs.split('### `vehicle_arm_planner`', 1)[1].split('\n### ', 1)[0]
-    for name in vehicle_arm_planner.PARAMETERS:
-        assert f'| `{name}` |' in section, name
+    assert documented_parameters('vehicle_arm_planner') == set(vehicle_arm_planner.PARAMETERS)
     for key, value in vars(vehicle_arm_planner).items():
         if key.endswith('_TOPIC'):
             assert f'| `{value}` |' in section, value
