@@ -310,15 +310,27 @@ class ArmKinematics:
         )
         return np.stack([rx, ry], axis=-1)
 
-    def points(self, pose: ArmPose) -> dict[str, FloatArray]:
-        """Joint positions in O1, m: A, B, C, G, P (end of l8) and the slider pin S."""
+    def points(
+        self, pose: ArmPose, slider_travel: ArrayLike | None = None
+    ) -> dict[str, FloatArray]:
+        """Joint positions in O1, m: A, B, C, G, P (end of l8) and the slider pin S.
+
+        C is the end of l7 (from theta0 and theta4). The slider pin sits at l6 along the arm
+        from P: Eq. 6's l6 for theta4, or, with ``slider_travel`` (m, from the left stop), the
+        measured ``slider_left + slider_travel``, which a measured state gives without the
+        loop closure (the two agree where the slider crank's loop is closed).
+        """
         g = self.geometry
         u = arm_direction(pose.theta0)
         side = -np.stack([np.cos(pose.theta0), np.sin(pose.theta0)], axis=-1)  # slider side
         b = polar(pose.theta1, g.l2)
         p = self.pivot_g + g.l8 * u
         c = p + g.l7 * arm_direction(pose.theta0 - pose.theta4)
-        slider = p + self.slider_position(pose.theta4)[..., None] * u + g.l5 * side
+        if slider_travel is None:
+            l6 = self.slider_position(pose.theta4)
+        else:
+            l6 = self.slider_left + np.asarray(slider_travel, dtype=float)
+        slider = p + np.asarray(l6)[..., None] * u + g.l5 * side
         return {
             "A": np.zeros_like(b), "B": b, "C": c, "G": np.broadcast_to(self.pivot_g, b.shape),
             "P": p, "slider": slider,

@@ -240,12 +240,35 @@ class GripperInputKinematics:
             "drive": transmission_angle(middle - state.drive_pin, middle - self.left_mcp),
         }
 
+    def slider_input_points(self, state: GripperInputState) -> dict[str, FloatArray]:
+        """Points of the slider input in O2, m.
+
+        ``slider_pin`` (0, l10), where l11 starts; ``bell_crank_pivot`` (l9, 0);
+        ``bell_crank_joint`` (l11 on l12); ``bell_crank_tip``, the end of l13 at theta6 + alpha
+        (Eq. 13: its y2 coordinate is h).
+        """
+        g = self.geometry
+        zeros = np.zeros_like(state.l9)
+        tip_angle = state.theta6 + g.alpha
+        return {
+            "slider_pin": np.stack([zeros, np.full_like(state.l9, g.l10)], axis=-1),
+            "bell_crank_pivot": np.stack([state.l9, zeros], axis=-1),
+            "bell_crank_joint": state.bell_crank_joint,
+            "bell_crank_tip": np.stack(
+                [state.l9 - g.l13 * np.cos(tip_angle), g.l13 * np.sin(tip_angle)], axis=-1),
+        }
+
     def pusher_points(self, state: GripperInputState) -> dict[str, FloatArray]:
-        """Points of the cross-section in O3 (m): left/right MCP, drive pin, link middles."""
+        """Points of the cross-section in O3, m.
+
+        Left and right MCP, the pusher's slot (0, h) and drive pin (0, h - l14), the input
+        links' middles.
+        """
         mirror = np.array([-1.0, 1.0])
         return {
             "left_mcp": np.broadcast_to(self.left_mcp, state.drive_pin.shape),
             "right_mcp": np.broadcast_to(self.left_mcp * mirror, state.drive_pin.shape),
+            "pusher_slot": np.stack([np.zeros_like(state.h), state.h], axis=-1),
             "drive_pin": state.drive_pin,
             "left_input_middle": state.input_link_middle,
             "right_input_middle": state.input_link_middle * mirror,
@@ -463,6 +486,34 @@ class FingerKinematics:
     def free_alpha1(self, theta9: ArrayLike) -> FloatArray:
         """alpha1 of a finger without contact (springs hold alpha2 = alpha3 = 0), rad."""
         return np.asarray(theta9, dtype=float) - self.psi1_rest
+
+    def linkage_points(
+        self, alpha1: ArrayLike, alpha2: ArrayLike, alpha3: ArrayLike
+    ) -> tuple[dict[str, FloatArray], FloatArray]:
+        """Every joint of the finger in the finger frame (left finger), m, and where it closes.
+
+        ``mcp`` (O), ``pip`` (M), ``dip`` (R), ``tip``, ``K`` (end of the input link l16),
+        ``N`` (l21-l23-l24), ``S`` (l24-l22) and ``input_middle`` (where l15 drives l16): the
+        loops of :func:`solve_finger_loops` (Eqs. 20-21, 23-24) for alpha2, alpha3 turned by
+        alpha1 (rad). Unlike :meth:`solve` the angles are not checked against the working
+        range (a measured alpha may pass a stop by a hair); NaN where a loop cannot close.
+        """
+        g = self.group
+        alpha1, alpha2, alpha3 = np.broadcast_arrays(
+            *(np.asarray(value, dtype=float) for value in (alpha1, alpha2, alpha3)))
+        linkage, closes = solve_finger_loops(self.geometry, g.l16, g.l21, g.l22, alpha2, alpha3)
+        c, s = np.cos(alpha1)[..., None], np.sin(alpha1)[..., None]
+
+        def turned(xy: FloatArray) -> FloatArray:
+            return np.concatenate([c * xy[..., :1] - s * xy[..., 1:],
+                                   s * xy[..., :1] + c * xy[..., 1:]], axis=-1)
+
+        local = linkage.points
+        points = {name: turned(local[key]) for name, key in (
+            ("mcp", "O"), ("pip", "M"), ("dip", "R"), ("tip", "tip"), ("K", "K"), ("N", "N"),
+            ("S", "S"))}
+        points["input_middle"] = 0.5 * points["K"]  # l15 drives l16 at its middle
+        return points, closes
 
     def phalanx_points(
         self, alpha1: ArrayLike, alpha2: ArrayLike, alpha3: ArrayLike

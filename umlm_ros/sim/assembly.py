@@ -64,11 +64,6 @@ class Frame:
         return Frame(self.point(xy), self.x, self.y)
 
 
-def _bell_crank_direction(angle: float) -> FloatArray:
-    """Direction (-cos a, sin a) of O2 in which Eq. 10 writes l12 (a = theta6)."""
-    return np.array([-math.cos(angle), math.sin(angle)])
-
-
 def _rotate(xy: FloatArray, angle: float) -> FloatArray:
     """Rotate planar points counter-clockwise by ``angle`` (rad)."""
     c, s = math.cos(angle), math.sin(angle)
@@ -156,7 +151,7 @@ def assemble(params: UMLMParameters, theta1: float, vehicle_x: float = 0.0) -> A
     l9 = float(state.l9)
     o3 = Frame(o2.point([l9, 0.0]), -WORLD_Y, o2.y)
     theta6 = float(state.theta6)
-    tip = np.array([l9, 0.0]) + gi.l13 * _bell_crank_direction(theta6 + gi.alpha)
+    tip = kin.gripper_input.slider_input_points(state)["bell_crank_tip"]
     h = float(state.h)  # Eq. 13: the tip's y2 coordinate (test_assembly.py checks it)
     points = {name: o1.point(value) for name, value in arm_points.items()}
     points.update(
