@@ -60,17 +60,13 @@ from umlm_ros.model.gripper import link_direction, link_direction_derivative
 from umlm_ros.model.kinematics import UMLMKinematics
 from umlm_ros.model.kinetostatics import contact_jacobian, spring_torques
 from umlm_ros.model.parameters import TestObjects, UMLMParameters
-
-SIDES = ("left", "right")
-PHALANGES = ("proximal", "middle", "distal")
-PHALANX_FRAMES = tuple(f"{side}_{part}" for side in SIDES for part in PHALANGES)
-"""The phalanx frames (hardware_sim's bodies), in the order of every (6, ...) array."""
-
-JOINT_NAMES = (
-    "theta1", "theta0", "theta2", "theta4", "slider", "vehicle_x",
-    "left_alpha1", "left_alpha2", "left_alpha3", "right_alpha1", "right_alpha2", "right_alpha3",
+from umlm_ros.model.world_geometry import (  # noqa: F401 - JOINT_NAMES is re-exported
+    JOINT_NAMES,
+    PHALANGES,
+    PHALANX_FRAMES,
+    SIDES,
+    finger_frames,
 )
-"""The joint-state names the estimator reads (hardware_sim's ``joint_states``)."""
 
 CONTACT_MODELS = ("object", "midpoint")
 KNOWN_OBJECTS = ("sphere", "cylinder", "prism", "irregular")
@@ -703,9 +699,6 @@ class GripperForceEstimator:
         self.slider_stroke = arm.slider_stroke
         finger = params.finger
         self.lengths = (finger.l18, finger.l19, finger.l20)
-        self._o3_along = arm.slider_left + params.gripper_input.l9_open
-        self.mcp = (-params.gripper_input.l17 * math.cos(params.gripper_input.theta10),
-                    -params.gripper_input.l17 * math.sin(params.gripper_input.theta10))
         self.normals, self.directions, self.hinge_axes = self._phalanx_frames()
         self._held = [0.0, 0.0]
 
@@ -717,26 +710,10 @@ class GripperForceEstimator:
     def finger_frames(self, theta0: float, vehicle_x: float) -> list[tuple[np.ndarray, ...]]:
         """World origin (MCP joint) and axes (x, y, z) of the left and right finger frames, m.
 
-        The frames of :mod:`umlm_ros.sim.assembly`: O1 has its origin at joint A, h_base above
-        the ground and l1 - x_ofs ahead of the vehicle origin (at vehicle_x on world x), its
-        y axis up; O3 lies on the arm at l8 + l6 + l9 from G (constant, docs/model.md) and l5
-        towards the slider side. x3 is world -y, y3 the arm's normal in the x-z plane; the
-        right finger's frame is O3 turned by pi about y3.
+        :func:`umlm_ros.model.world_geometry.finger_frames`: the frames of
+        :mod:`umlm_ros.sim.assembly` at theta0 (rad) with the vehicle at vehicle_x (m).
         """
-        arm, vehicle = self.params.arm, self.params.vehicle
-        s0, c0 = math.sin(theta0), math.cos(theta0)
-        along = arm.l8 + self._o3_along
-        o3x = -arm.l1 + along * s0 - arm.l5 * c0
-        o3y = arm.l0 - along * c0 - arm.l5 * s0
-        origin = np.array([vehicle_x + arm.l1 - vehicle.x_ofs + o3x, 0.0, vehicle.h_base + o3y])
-        x3 = np.array([0.0, -1.0, 0.0])
-        y3 = np.array([c0, 0.0, s0])
-        z3 = np.array([-s0, 0.0, c0])
-        frames = []
-        for flip in (1.0, -1.0):
-            mcp = origin + flip * self.mcp[0] * x3 + self.mcp[1] * y3
-            frames.append((mcp, flip * x3, y3, flip * z3))
-        return frames
+        return finger_frames(self.kinematics, theta0, vehicle_x)
 
     def _phalanx_frames(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return the normals, directions and hinge axes of the phalanges in their frames.

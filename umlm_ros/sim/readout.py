@@ -192,3 +192,67 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
         a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
     ))
+
+
+def _geom_end(model: mujoco.MjModel, data: mujoco.MjData, name: str, sign: float) -> np.ndarray:
+    """Return the start (``sign`` -1) or end (+1) of a bar or phalanx geom in the world, m.
+
+    A phalanx box lies along its x axis from start to end (``xyaxes`` in the MJCF). A capsule
+    built from ``fromto`` has its z axis from the end to the start, as MuJoCo compiles it.
+    """
+    geom = model.geom(name).id
+    axes = data.geom_xmat[geom].reshape(3, 3)
+    if int(model.geom_type[geom]) == int(mujoco.mjtGeom.mjGEOM_BOX):
+        return data.geom_xpos[geom] + sign * model.geom_size[geom][0] * axes[:, 0]
+    return data.geom_xpos[geom] - sign * model.geom_size[geom][1] * axes[:, 2]
+
+
+def linkage_points(model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, list[np.ndarray]]:
+    """Return where the simulator has the joints :mod:`umlm_ros.model.world_geometry` names.
+
+    For each name, every body origin, site and geom end of the scene that sits on that joint
+    (a joint shared by several bodies, or closed by a ``connect``, has several; they differ by
+    the loop-closure error). Read from ``data`` as it is: after ``mj_step`` the positions are
+    those of the step's start, so call ``mujoco.mj_kinematics`` first for the current ``qpos``.
+    The ground truth of the markers' geometry (test/sim/test_world_geometry_ground_truth.py).
+    """
+
+    def body(name: str) -> np.ndarray:
+        return data.xpos[model.body(name).id].copy()
+
+    def site(name: str) -> np.ndarray:
+        return data.site_xpos[model.site(name).id].copy()
+
+    def end(name: str, sign: float) -> np.ndarray:
+        return _geom_end(model, data, name, sign)
+
+    points = {
+        "A": [body("crank"), end("l2", -1.0)],
+        "B": [body("coupler"), end("l2", 1.0), end("l3", -1.0)],
+        "C": [site("l7_C"), site("l3_C"), site("l4_C")],
+        "G": [body("arm"), end("l8", -1.0)],
+        "P": [body("rocker"), end("l8", 1.0), end("rail", -1.0)],
+        "rail_end": [end("rail", 1.0), end("gripper_bracket", -1.0)],
+        "slider": [body("slider"), body("slider_coupler")],
+        "slider_pin_l11": [body("gripper_coupler")],
+        "bell_crank_pivot": [body("bell_crank"), body("palm"), end("gripper_bracket", 1.0)],
+        "bell_crank_joint": [site("l11_end"), site("l12_end")],
+        "bell_crank_tip": [site("l13_tip"), site("slot_pin")],
+        "pusher_slot": [body("pusher")],
+        "drive_pin": [body("left_l15"), body("right_l15")],
+    }
+    for side in ("left", "right"):
+        points.update({
+            f"{side}_mcp": [body(f"{side}_proximal"), body(f"{side}_input_link"),
+                            end(f"{side}_proximal_geom", -1.0)],
+            f"{side}_pip": [body(f"{side}_middle"), body(f"{side}_l21"),
+                            end(f"{side}_proximal_geom", 1.0), end(f"{side}_middle_geom", -1.0)],
+            f"{side}_dip": [body(f"{side}_distal"), end(f"{side}_middle_geom", 1.0),
+                            end(f"{side}_distal_geom", -1.0)],
+            f"{side}_tip": [end(f"{side}_distal_geom", 1.0)],
+            f"{side}_K": [body(f"{side}_l23")],
+            f"{side}_N": [site(f"{side}_l21_N"), site(f"{side}_l23_N"), body(f"{side}_l24")],
+            f"{side}_S": [site(f"{side}_l22_S"), site(f"{side}_l24_S")],
+            f"{side}_input_middle": [site(f"{side}_l16_middle"), site(f"{side}_l15_end")],
+        })
+    return points
