@@ -20,6 +20,8 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <!-- the markers node: the 3-D view for RViz and Foxglove -->
+  <exec_depend>visualization_msgs</exec_depend>
   <!-- launch/suite.launch.py -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

@@ -22,6 +22,7 @@ CONSOLE_SCRIPTS = [
     'phase_manager = umlm_ros.nodes.phase_manager:main',
     'vehicle_arm_planner = umlm_ros.nodes.vehicle_arm_planner:main',
     'force_estimator = umlm_ros.nodes.force_estimator:main',
+    'markers = umlm_ros.nodes.markers:main',
     'bringup = umlm_ros.nodes.bringup:main',
     'loading_cycle = umlm_ros.tools.loading_cycle:main',
     'bag_recorder = umlm_ros.nodes.bag_recorder:main',

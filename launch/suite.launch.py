@@ -24,11 +24,11 @@ from launch_ros.actions import Node
 from launch import LaunchDescription
 
 PACKAGE = 'umlm_ros'
-NODES = ('hardware_sim', 'vehicle_arm_planner', 'force_estimator', 'phase_manager')
+NODES = ('hardware_sim', 'vehicle_arm_planner', 'force_estimator', 'phase_manager', 'markers')
 
 
 def generate_launch_description():
-    """Return the suite: hardware_sim (unless sim:=false), the planner, estimator, phases."""
+    """Return the suite: hardware_sim (unless sim:=false), planner, estimator, phases, markers."""
     config = Path(get_package_share_directory(PACKAGE)) / 'config' / 'umlm.yaml'
     arguments = [
         DeclareLaunchArgument('object', default_value='sphere'),

@@ -285,10 +285,16 @@ def test_grasp_uniformity_table_matches_the_bench():
 
 
 def test_the_qos_table_lists_every_topic_of_every_node():
-    from umlm_ros.nodes import force_estimator, hardware_sim, phase_manager, vehicle_arm_planner
+    from umlm_ros.nodes import (
+        force_estimator,
+        hardware_sim,
+        markers,
+        phase_manager,
+        vehicle_arm_planner,
+    )
 
     table = INTERFACES.split("## Topics, services", 1)[1].split("\n## ", 1)[0]
-    for module in (hardware_sim, force_estimator, phase_manager, vehicle_arm_planner):
+    for module in (hardware_sim, force_estimator, phase_manager, vehicle_arm_planner, markers):
         for key, value in vars(module).items():
             if key.endswith("_TOPIC"):
                 shown = value.replace("{name}", "{left,right}_{1,2,3}")

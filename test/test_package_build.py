@@ -24,6 +24,7 @@ REQUIRED_EXEC_DEPENDS = {
     'std_srvs',
     'rosgraph_msgs',
     'diagnostic_msgs',
+    'visualization_msgs',
     'python3-numpy',
     'python3-scipy',
     'python3-yaml',
@@ -232,4 +233,4 @@ def test_the_launch_file_builds_its_description_where_launch_ros_is_installed():
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     description = module.generate_launch_description()
-    assert len(description.entities) == 6 + 4
+    assert len(description.entities) == 6 + 5

@@ -14,6 +14,7 @@ from std_msgs.msg import String
 
 from umlm_ros.nodes.force_estimator import ForceEstimator
 from umlm_ros.nodes.hardware_sim import HardwareSim
+from umlm_ros.nodes.markers import Markers
 from umlm_ros.nodes.phase_manager import PhaseManager
 
 SPIN_TIMEOUT_S = 10.0
@@ -147,6 +148,12 @@ def make_sim():
 def make_estimator():
     """Start a ForceEstimator (``make_estimator(contact_model='midpoint', ...)``)."""
     yield from _node_factory(ForceEstimator)
+
+
+@pytest.fixture
+def make_markers():
+    """Start a Markers node (``make_markers(marker_rate=0.0, ...)``) on a fresh context."""
+    yield from _node_factory(Markers)
 
 
 @pytest.fixture

@@ -151,7 +151,7 @@ def test_the_composed_suite_at_its_rates_is_recorded_without_a_drop(ros_context,
     stamps, types = read_bag(tmp_path / 'bag')
     # In IDLE: the latched phase and planner status, and everything published periodically.
     for topic in SIM_TOPICS + ['/diagnostics', '/umlm/grasp_uniformity', '/umlm/phase',
-                               '/umlm/planner/status'] + [
+                               '/umlm/planner/status', '/umlm/markers'] + [
             f'/umlm/estimated_wrench/{side}_{index}' for side in ('left', 'right')
             for index in (1, 2, 3)]:
         assert topic in stamps, (topic, sorted(stamps))
@@ -159,6 +159,9 @@ def test_the_composed_suite_at_its_rates_is_recorded_without_a_drop(ros_context,
         assert len(stamps[topic]) > 300, (topic, len(stamps[topic]))
         assert_every_period(stamps[topic], 10**7, topic)  # 100 Hz, no gap
     assert types['/umlm/phase'] == 'std_msgs/msg/String'
+    # The 3-D view (markers, on in bringup) replays from the bag: about 10 arrays a second.
+    assert types['/umlm/markers'] == 'visualization_msgs/msg/MarkerArray'
+    assert len(stamps['/umlm/markers']) > 30
     for topic, received in probe.stamps.items():
         recorded = stamps[topic]
         inside = [s for s in received if recorded[0] <= s <= recorded[-1]]

@@ -193,6 +193,24 @@ class PhalanxPoses:
         """Return ``vector`` of phalanx ``index``'s frame in world axes."""
         return self.rotations[index] @ np.asarray(vector, dtype=float)
 
+    def force_arrow(
+        self, index: int, force: ArrayLike, torque: ArrayLike, metres_per_newton: float
+    ) -> tuple[FloatArray, FloatArray] | None:
+        """Tail and head (world, m) of an arrow drawing a wrench on phalanx ``index``.
+
+        ``force`` (N) and ``torque`` (N*m, about the phalanx's joint) in the phalanx frame,
+        as ``sim/contact_wrench`` and ``estimated_wrench`` carry them. The tail is the point
+        of the line of action nearest the joint (:func:`line_of_action_point`: for one contact
+        the foot of the contact on the phalanx's axis), the arrow runs along the force, its
+        length ``metres_per_newton`` times the force's. None for a zero force.
+        """
+        force = np.asarray(force, dtype=float)
+        point = line_of_action_point(force, torque)
+        if point is None:
+            return None
+        tail = self.origins[index] + self.rotations[index] @ point
+        return tail, tail + metres_per_newton * (self.rotations[index] @ force)
+
 
 class WorldGeometry:
     """World points of the UMLM from measured joint positions (see the module docstring).
@@ -365,3 +383,19 @@ def convex_hull_triangles(vertices: ArrayLike) -> FloatArray:
     inward = np.einsum("ij,ij->i", normals, triangles.mean(axis=1) - centre) < 0.0
     triangles[inward] = triangles[inward][:, ::-1]
     return triangles
+
+
+def quat_multiply_wxyz(first: ArrayLike, second: ArrayLike) -> FloatArray:
+    """Return the Hamilton product ``first * second`` of two quaternions (w, x, y, z).
+
+    The rotation of ``second`` followed by that of ``first``: a frame turned by ``first``
+    whose body is turned by ``second`` within it.
+    """
+    w1, x1, y1, z1 = np.asarray(first, dtype=float)
+    w2, x2, y2, z2 = np.asarray(second, dtype=float)
+    return np.array([
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+    ])

@@ -1,8 +1,9 @@
 """The whole suite in one process: ``ros2 run umlm_ros bringup [--no-sim ...] [--ros-args ...]``.
 
-Composes ``hardware_sim``, ``vehicle_arm_planner``, ``force_estimator`` and ``phase_manager``
-in one process, as rclcpp's component containers do for C++. By default each node spins on a
-SingleThreadedExecutor of its own, on a thread of its own: a node that computes for a while
+Composes ``hardware_sim``, ``vehicle_arm_planner``, ``force_estimator``, ``phase_manager`` and
+``markers`` (the 3-D view for RViz and Foxglove) in one process, as rclcpp's component
+containers do for C++. By default each node spins on a SingleThreadedExecutor of its own, on a
+thread of its own: a node that computes for a while
 (the planner, up to a second) delays only itself, and each node's callbacks stay mutually
 exclusive, as a MultiThreadedExecutor with one mutually exclusive callback group per node would
 have them. rclpy's MultiThreadedExecutor itself (``--executor multi``) is the least
@@ -32,6 +33,7 @@ from umlm_ros.nodes.bag_recorder import BagRecorder
 from umlm_ros.nodes.force_estimator import ForceEstimator
 from umlm_ros.nodes.hardware_sim import HardwareSim
 from umlm_ros.nodes.launching import EXECUTORS, run_nodes
+from umlm_ros.nodes.markers import Markers
 from umlm_ros.nodes.phase_manager import PhaseManager
 from umlm_ros.nodes.vehicle_arm_planner import VehicleArmPlannerNode
 
@@ -42,6 +44,7 @@ SUITE: dict[str, tuple[str, Callable[[], Node]]] = {
     "planner": ("vehicle_arm_planner", VehicleArmPlannerNode),
     "estimator": ("force_estimator", ForceEstimator),
     "phase-manager": ("phase_manager", PhaseManager),
+    "markers": ("markers", Markers),
 }
 """The composed nodes by flag (``--no-sim`` ...): executable name and factory."""
 

@@ -17,11 +17,12 @@ from collections.abc import Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PoseStamped, Twist, WrenchStamped
+from geometry_msgs.msg import Point, PoseStamped, Twist, WrenchStamped
 from nav_msgs.msg import Odometry
 from numpy.typing import ArrayLike
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from visualization_msgs.msg import Marker
 
 from umlm_ros.model.commands import MotorCommand
 from umlm_ros.nodes.errors import CommandError, MeasurementError
@@ -428,3 +429,55 @@ def force_norm_of(msg: WrenchStamped) -> float:
     force = msg.wrench.force
     value = math.sqrt(force.x ** 2 + force.y ** 2 + force.z ** 2)
     return value if math.isfinite(value) else math.nan
+
+
+# ---------------------------------------------------------------------- markers
+def marker_message(
+    ns: str, marker_id: int, marker_type: int, rgba: Sequence[float], scale: ArrayLike,
+    frame_id: str,
+) -> Marker:
+    """Return a ``visualization_msgs/Marker`` with its fixed fields set (action ADD).
+
+    ``scale`` (x, y, z) is in m as the marker type reads it (a line's width in x, an arrow's
+    shaft and head diameters and head length); ``rgba`` in [0, 1]. Fill in the rest for each
+    message with :func:`update_marker`.
+    """
+    msg = Marker()
+    msg.header.frame_id = frame_id
+    msg.ns = ns
+    msg.id = int(marker_id)
+    msg.type = int(marker_type)
+    msg.action = Marker.ADD
+    _set_vector(msg.scale, scale)
+    msg.color.r, msg.color.g, msg.color.b, msg.color.a = _floats(rgba, 4)
+    return msg
+
+
+def update_marker(
+    msg: Marker,
+    stamp_ns: int,
+    points: ArrayLike | None = None,
+    position: ArrayLike | None = None,
+    quat_wxyz: ArrayLike | None = None,
+) -> Marker:
+    """Stamp a marker and set its points (n, 3) and pose (m, MuJoCo-order quaternion), if given.
+
+    The marker is shown (ADD); :func:`hide_marker` deletes it in the viewer instead.
+    """
+    time_message(stamp_ns, msg.header.stamp)
+    msg.action = Marker.ADD
+    if points is not None:
+        rows = np.asarray(points, dtype=np.float64).reshape(-1, 3).tolist()
+        msg.points = [Point(x=x, y=y, z=z) for x, y, z in rows]
+    if position is not None:
+        _set_vector(msg.pose.position, position)
+    if quat_wxyz is not None:
+        _set_quaternion(msg.pose.orientation, quat_wxyz)
+    return msg
+
+
+def hide_marker(msg: Marker, stamp_ns: int) -> Marker:
+    """Stamp a marker with action DELETE: the viewer removes its ``ns`` and ``id``."""
+    time_message(stamp_ns, msg.header.stamp)
+    msg.action = Marker.DELETE
+    return msg

@@ -58,6 +58,12 @@ MOTOR_ACTUATOR = "theta1_motor"
 VEHICLE_ACTUATOR = "vehicle_x_drive"
 MOTOR_TORQUE_SENSOR = "theta1_torque"
 HOME_KEYFRAME = "home"
+CHASSIS_HALF_SIZE = (0.3, 0.2, 0.05)
+"""Half sizes of the vehicle's chassis box (x, y, z), m: a drawing, it collides with nothing."""
+CHASSIS_CENTRE = (0.0, 0.0, 0.1)
+"""Centre of the chassis box in the vehicle frame (origin on the ground), m."""
+CHASSIS_TOP = CHASSIS_CENTRE[2] + CHASSIS_HALF_SIZE[2]
+"""Height of the chassis' top, m: where the base columns under joints A and G stand."""
 PHALANX_NAMES = ("proximal", "middle", "distal")
 
 
@@ -750,18 +756,20 @@ def _vehicle(builder: _Builder, world: ET.Element) -> tuple[ET.Element, ET.Eleme
                   range=_fmt([params.vehicle.travel_min, params.vehicle.travel_max]),
                   **{"class": "stop"})
     chassis = ET.SubElement(vehicle, "geom", {
-        "name": "chassis", "type": "box", "size": "0.3 0.2 0.05", "pos": "0 0 0.1",
+        "name": "chassis", "type": "box", "size": _fmt(CHASSIS_HALF_SIZE),
+        "pos": _fmt(CHASSIS_CENTRE),
         "rgba": "0.25 0.25 0.3 1",
     })
     ET.SubElement(vehicle, "geom", {
         "name": "base_column", "class": "bar", "size": "0.015", "mass": "0",
-        "fromto": _fmt(np.concatenate([builder.local("vehicle", [pts["G"][0], 0, 0.15]),
+        "fromto": _fmt(np.concatenate([builder.local("vehicle", [pts["G"][0], 0, CHASSIS_TOP]),
                                        builder.local("vehicle", pts["G"])])),
     })
     ET.SubElement(vehicle, "geom", {
         "name": "base_l0_l1", "class": "bar", "mass": "0",
         "fromto": _fmt(np.concatenate([builder.local("vehicle", pts["A"]),
-                                       builder.local("vehicle", [pts["A"][0], 0, 0.15])])),
+                                       builder.local("vehicle",
+                                                     [pts["A"][0], 0, CHASSIS_TOP])])),
     })
     return vehicle, chassis
 

@@ -1,14 +1,14 @@
 """One whole loading cycle of the composed suite, headless: ``ros2 run umlm_ros loading_cycle``.
 
-Runs ``hardware_sim``, ``vehicle_arm_planner``, ``force_estimator`` and ``phase_manager`` in
-this process (as ``bringup`` does) beside a small driver node that stands in for perception and
-an operator: it takes the object's pose from ``sim/object_pose``, publishes it once as
-``target_pose``, prints one line per phase, waits for HOLD, holds, optionally releases, and
-prints a summary: phase durations, planned against reached theta0 and vehicle x, estimated
-against simulated force per phalanx, and the lift height. Everything goes over the suite's
-topics and services, as a user's script would. A ``bag_recorder`` in the same process records
-the cycle (every topic of the suite) to ``bags/<start time>/`` and the path is printed;
-``--no-record`` leaves it out.
+Runs ``hardware_sim``, ``vehicle_arm_planner``, ``force_estimator``, ``phase_manager`` and
+``markers`` in this process (as ``bringup`` does) beside a small driver node that stands in
+for perception and an operator: it takes the object's pose from ``sim/object_pose``, publishes
+it once as ``target_pose``, prints one line per phase, waits for HOLD, holds, optionally
+releases, and prints a summary: phase durations, planned against reached theta0 and vehicle x,
+estimated against simulated force per phalanx, and the lift height. Everything goes over the
+suite's topics and services, as a user's script would. A ``bag_recorder`` in the same process
+records the cycle (every topic of the suite, the markers' 3-D view too) to
+``bags/<start time>/`` and the path is printed; ``--no-record`` leaves it out.
 
 Exit code 0 when the object was lifted by at least ``--min-lift`` and held (and, with
 ``--release``, the cycle came back to IDLE); 1 with the reason otherwise (a refused target, a
