@@ -444,6 +444,10 @@ def test_docs_list_every_parameter_and_topic_of_the_node():
     section = docs.split('### `markers`', 1)[1].split('\n### ', 1)[0]
     for name in PARAMETERS:
         assert f'| `{name}` |' in section, name
+    # The array as the docs describe it: its markers and the linkage's ids.
+    node_markers = len(POLYLINES) + 2 + 2 * len(PHALANX_FRAMES)
+    assert f'| {node_markers} markers, all in frame `world`' in section
+    assert f'`linkage` ids 0–{len(POLYLINES) - 1}, one `LINE_STRIP`' in section
     names = [value for key, value in vars(markers).items() if key.endswith('_TOPIC')]
     assert len(names) == 5
     for name in names:
