@@ -36,8 +36,8 @@ import mujoco
 
 from umlm_ros.model import UMLMKinematics, load_parameters
 from umlm_ros.model.phases import Phase
-from umlm_ros.sim.mjcf import SceneOptions
 from umlm_ros.sim.scene import UMLMScene
+from umlm_ros.sim.scene_options import SceneOptions
 
 THETA1_HOME_DEG = 60.0
 THETA1_PREGRASP_DEG = 150.0

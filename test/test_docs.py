@@ -141,8 +141,9 @@ def test_grasp_depth_table_matches_the_code():
 
     from umlm_ros.model import UMLMKinematics
     from umlm_ros.model.grasp import grasp_depth
-    from umlm_ros.sim.mjcf import grasped_object, scene_object_shape, scene_options
     from umlm_ros.sim.objects import GRASP_POSES
+    from umlm_ros.sim.placement import grasped_object, scene_object_shape
+    from umlm_ros.sim.scene_options import scene_options
 
     text = (ROOT / "docs" / "model.md").read_text()
     params = load_parameters()

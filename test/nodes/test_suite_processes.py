@@ -23,8 +23,9 @@ from std_srvs.srv import Trigger
 from umlm_ros.model import load_parameters
 from umlm_ros.model.phases import CYCLE
 from umlm_ros.nodes.conversions import plan_values
-from umlm_ros.sim.mjcf import scene_object_shape, scene_options, support_top
+from umlm_ros.sim.placement import scene_object_shape, support_top
 from umlm_ros.sim.scene import UMLMScene
+from umlm_ros.sim.scene_options import scene_options
 
 LISTEN = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.TRANSIENT_LOCAL)

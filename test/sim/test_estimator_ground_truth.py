@@ -28,10 +28,10 @@ from umlm_ros.model.estimator import (
 from umlm_ros.model.gripper import link_direction_derivative
 from umlm_ros.model.phases import Phase
 from umlm_ros.sim.cycle import CycleCommands, run_loading_cycle
-from umlm_ros.sim.mjcf import SceneOptions
 from umlm_ros.sim.objects import OBJECT_NAMES
 from umlm_ros.sim.readout import PHALANX_BODIES, SceneReadout
 from umlm_ros.sim.scene import JOINT_STATE_NAMES, UMLMScene
+from umlm_ros.sim.scene_options import SceneOptions
 
 DOCS = (Path(__file__).resolve().parents[2] / "docs" / "model.md").read_text()
 TOUCHING = 1.0  # N: a simulated force above this is a contact worth a relative error

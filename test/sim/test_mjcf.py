@@ -16,9 +16,11 @@ import pytest
 from umlm_ros.model import load_parameters
 from umlm_ros.model.kinematics import UMLMKinematics
 from umlm_ros.model.objects import pentagonal_prism_vertices
-from umlm_ros.sim.mjcf import SceneOptions, build_mjcf, main, spring_reference
+from umlm_ros.sim.mjcf import build_mjcf, build_model, build_spec, main
 from umlm_ros.sim.objects import OBJECT_NAMES
+from umlm_ros.sim.robot import spring_reference
 from umlm_ros.sim.scene import JOINT_STATE_NAMES, UMLMScene
+from umlm_ros.sim.scene_options import SceneOptions
 
 NOISE_LOOP_BOUND = 0.5e-3  # m, over 1 s of motor noise about the home pose
 
@@ -95,8 +97,9 @@ def test_every_published_joint_exists_and_follows_the_naming_convention(scene):
 
 
 def test_angles_are_radians_and_the_arm_turns_about_world_y(scene):
-    root = ET.fromstring(build_mjcf())
-    assert root.find('compiler').attrib == {'angle': 'radian', 'autolimits': 'true'}
+    spec = build_spec()
+    assert not spec.compiler.degree and spec.compiler.autolimits
+    assert ET.fromstring(build_mjcf()).find('compiler').get('angle') == 'radian'
     model = scene.model
     # Counter-clockwise in the (x, up) view is a rotation about world -y.
     for joint in ('theta1_joint', 'theta0_joint', 'theta2_joint'):
@@ -127,7 +130,7 @@ def test_vehicle_reads_its_absolute_position_and_stops_at_its_travel(params):
     assert scene.joint_positions()['vehicle_x'] == pytest.approx(0.4)
     assert scene.data.body('vehicle').xpos[0] == pytest.approx(0.4)
     with pytest.raises(ValueError, match=r'vehicle_x = 2\.6 m is outside the vehicle\'s travel'):
-        build_mjcf(params, vehicle_x=2.6)
+        build_spec(params, vehicle_x=2.6)
 
 
 @pytest.mark.parametrize('group', ['A', 'B'])
@@ -177,7 +180,7 @@ def test_motor_is_a_torque_limited_servo_whose_torque_is_readable(scene):
 def test_total_mass_is_the_system_mass_plus_the_object(params):
     for name, mass in (('sphere', params.objects.sphere_mass),
                        ('cylinder', params.objects.cylinder_mass)):
-        model = mujoco.MjModel.from_xml_string(build_mjcf(params, object_name=name))
+        model = build_model(params, object_name=name)
         assert float(model.body('object').mass[0]) == pytest.approx(mass)
         assert float(np.sum(model.body_mass)) == pytest.approx(
             params.dynamics.system_mass + mass)
@@ -198,12 +201,12 @@ def test_objects_have_table_1_sizes(params):
     ring = hull[order]
     edges = np.linalg.norm(ring - np.roll(ring, 1, axis=0), axis=1)
     assert edges == pytest.approx(np.full(5, o.prism_side))
-    prism = mujoco.MjModel.from_xml_string(build_mjcf(params, object_name='prism'))
+    prism = build_model(params, object_name='prism')
     assert float(prism.body('object').mass[0]) == pytest.approx(o.prism_mass)
-    cylinder = mujoco.MjModel.from_xml_string(build_mjcf(params, object_name='cylinder'))
+    cylinder = build_model(params, object_name='cylinder')
     assert cylinder.geom('object_geom').size[:2] == pytest.approx(
         [0.5 * o.cylinder_diameter, 0.5 * o.cylinder_length])
-    sphere = mujoco.MjModel.from_xml_string(build_mjcf(params, object_name='sphere'))
+    sphere = build_model(params, object_name='sphere')
     assert sphere.geom('object_geom').size[0] == pytest.approx(0.5 * o.sphere_diameter)
 
 
@@ -235,9 +238,9 @@ def test_only_phalanges_and_the_environment_collide(scene):
 
 def test_builder_rejects_bad_options():
     with pytest.raises(ValueError, match='object_name'):
-        build_mjcf(object_name='banana')
+        build_spec(object_name='banana')
     with pytest.raises(ValueError, match='unknown scene option'):
-        build_mjcf(slider_spring=3.0)
+        build_spec(slider_spring=3.0)
     with pytest.raises(ValueError, match='motor_torque_limit'):
         SceneOptions(motor_torque_limit=-1.0)
     with pytest.raises(ValueError, match='constraint_timeconst'):
@@ -271,3 +274,16 @@ def test_writer_runs_as_a_module(tmp_path):
 def test_writer_reports_bad_arguments(tmp_path, capsys):
     assert main(['--output', str(tmp_path / 'x.xml'), '--gripper-group', 'Z']) == 2
     assert 'gripper_group' in capsys.readouterr().err
+
+
+def test_mjcf_text_compiles_to_the_model_within_the_writers_six_digits():
+    """build_mjcf is MjSpec.to_xml (6 significant digits): for the viewer, not for simulation."""
+    exact = build_model()
+    written = mujoco.MjModel.from_xml_string(build_mjcf())
+    for kind, count in (('body', exact.nbody), ('joint', exact.njnt), ('geom', exact.ngeom),
+                        ('site', exact.nsite), ('equality', exact.neq)):
+        assert [getattr(exact, kind)(i).name for i in range(count)] == [
+            getattr(written, kind)(i).name for i in range(count)]
+    for array in ('body_pos', 'body_mass', 'jnt_range', 'qpos0', 'geom_size', 'site_pos'):
+        assert getattr(written, array) == pytest.approx(getattr(exact, array), rel=1e-5,
+                                                        abs=1e-6), array

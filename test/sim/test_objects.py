@@ -11,18 +11,12 @@ from umlm_ros.model.grasp import phalanx_clearance
 from umlm_ros.model.objects import irregular_vertices, solid_centroid
 from umlm_ros.model.planner import VehicleArmPlanner
 from umlm_ros.sim.assembly import assemble
-from umlm_ros.sim.mjcf import (
-    SceneOptions,
-    build_mjcf,
-    default_grasp_depth,
-    grasp_centre,
-    grasp_pose,
-    grasped_object,
-    scene_options,
-)
+from umlm_ros.sim.mjcf import build_model
 from umlm_ros.sim.objects import GRASP_POSES, OBJECT_NAMES, PAPER_PREGRASP, object_shape
+from umlm_ros.sim.placement import default_grasp_depth, grasp_centre, grasp_pose, grasped_object
 from umlm_ros.sim.readout import SceneReadout
 from umlm_ros.sim.scene import UMLMScene
+from umlm_ros.sim.scene_options import SceneOptions, scene_options
 
 SEEDS = range(8)
 
@@ -70,7 +64,7 @@ def test_grasp_poses_cover_every_object():
 def test_each_object_starts_with_its_centre_at_the_grasp_centre_of_its_pose(params,
                                                                            object_name):
     options = scene_options(object_name=object_name)
-    model = mujoco.MjModel.from_xml_string(build_mjcf(params, options))
+    model = build_model(params, options)
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     centre = grasp_centre(params, options)
@@ -141,7 +135,7 @@ def test_mujoco_measures_the_models_clearance_for_turned_objects_and_other_seeds
 def test_planning_from_the_default_placement_gives_back_the_grasp_pose(params, object_name):
     """The planner, from the placed object's centre alone, finds the object's grasp pose."""
     options = scene_options(object_name=object_name)
-    model = mujoco.MjModel.from_xml_string(build_mjcf(params, options))
+    model = build_model(params, options)
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     centre = data.body('object').xpos.copy()

@@ -8,8 +8,9 @@ import math
 import pytest
 
 from umlm_ros.model import UMLMKinematics, load_parameters
-from umlm_ros.sim.mjcf import MOTOR_ACTUATOR, build_mjcf
+from umlm_ros.sim.mjcf import build_spec
 from umlm_ros.sim.scene import UMLMScene
+from umlm_ros.sim.scene_options import MOTOR_ACTUATOR
 
 MOVE_TIME = 3.0  # s at the full 2 rad/s: enough to cross the whole range and settle
 RETURN_TIME = 3.0  # s to come back to mid-range
@@ -104,4 +105,4 @@ def test_a_target_at_the_dead_point_jams_the_arm(arm, params):
 def test_a_home_pose_outside_the_servo_range_is_refused(theta1_home_deg):
     """Inside topology 1's reach but outside the servo range: the servo could not hold it."""
     with pytest.raises(ValueError, match=r"theta1_home = .* outside the servo range"):
-        build_mjcf(theta1_home=math.radians(theta1_home_deg))
+        build_spec(theta1_home=math.radians(theta1_home_deg))

@@ -60,11 +60,11 @@ from umlm_ros.nodes.parameters import (
     declare_umlm_parameters,
 )
 from umlm_ros.nodes.throttle import WarningThrottle
-from umlm_ros.sim.mjcf import SceneOptions
 from umlm_ros.sim.objects import OBJECT_NAMES
 from umlm_ros.sim.readout import PHALANX_BODIES, SceneReadout
 from umlm_ros.sim.runner import Request, SimulationRunner, Throughput
 from umlm_ros.sim.scene import UMLMScene
+from umlm_ros.sim.scene_options import SceneOptions
 
 NODE_NAME = "hardware_sim"
 DEFAULT_NAMESPACE = "/umlm"

@@ -19,8 +19,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from umlm_ros.sim.mjcf import PHALANX_NAMES, VEHICLE_ACTUATOR
 from umlm_ros.sim.scene import JOINT_STATE_NAMES, UMLMScene
+from umlm_ros.sim.scene_options import PHALANX_NAMES, VEHICLE_ACTUATOR
 
 # Published wrench names -> phalanx bodies: left_1 is the left proximal phalanx, and so on.
 PHALANX_BODIES: dict[str, str] = {

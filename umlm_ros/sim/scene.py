@@ -25,17 +25,17 @@ import numpy as np
 
 from umlm_ros.model import UMLMParameters
 from umlm_ros.sim.errors import SimulationDivergedError
-from umlm_ros.sim.mjcf import (
+from umlm_ros.sim.mjcf import build_model
+from umlm_ros.sim.objects import PAPER_PREGRASP, GraspPose
+from umlm_ros.sim.placement import grasp_pose
+from umlm_ros.sim.scene_options import (
     HOME_KEYFRAME,
     MOTOR_ACTUATOR,
     MOTOR_TORQUE_SENSOR,
     VEHICLE_ACTUATOR,
     SceneOptions,
-    build_mjcf,
-    grasp_pose,
     scene_options,
 )
-from umlm_ros.sim.objects import PAPER_PREGRASP, GraspPose
 
 # Published joint-state names (issue 4) -> MJCF joint names. Angles in rad, travels in m.
 JOINT_STATE_NAMES: Mapping[str, str] = {
@@ -72,7 +72,7 @@ class UMLMScene:
     Parameters
     ----------
     model : mujoco.MjModel
-        Compiled from :func:`umlm_ros.sim.mjcf.build_mjcf`.
+        Compiled by :func:`umlm_ros.sim.mjcf.build_model`.
     motor_torque_limit : float, N*m
         The motor's peak torque: commanded torque limits are clamped to it.
     motor_speed_limit : float, rad/s
@@ -119,9 +119,9 @@ class UMLMScene:
         cls, params: UMLMParameters | None = None, options: SceneOptions | None = None,
         **overrides: object,
     ) -> UMLMScene:
-        """Build the MJCF (:func:`build_mjcf`, same arguments) and compile it."""
+        """Build the model (:func:`umlm_ros.sim.mjcf.build_model`, same arguments)."""
         options = scene_options(options, **overrides)
-        model = mujoco.MjModel.from_xml_string(build_mjcf(params, options))
+        model = build_model(params, options)
         return cls(model, options.motor_torque_limit, options.motor_speed_limit,
                    grasp_pose(options))
 
