@@ -112,17 +112,7 @@ def build_spec(
     parts = robot.add_robot(builder)
     world.add_object(builder, shape, object_pos, friction)
     # Chassis mass: the rest of the paper's 44.5 kg "UMLM system".
-    chassis_mass = params.dynamics.system_mass - builder.moving_mass
-    if chassis_mass <= 0.0:
-        raise ValueError(
-            f"the moving parts weigh {builder.moving_mass:.3f} kg, more than "
-            f"dynamics.system_mass = {params.dynamics.system_mass} kg"
-        )
-    parts.chassis.mass = chassis_mass
-    builder.note(
-        f"Chassis mass {chassis_mass:.4g} kg: dynamics.system_mass minus the "
-        f"{builder.moving_mass:.4g} kg of the arm and gripper."
-    )
+    robot.set_chassis_mass(builder, parts, params.dynamics.system_mass)
     robot.add_contacts_and_loops(builder, parts)
     robot.add_actuators_sensors_keyframe(builder)
     spec.comment = _header_comment(builder.notes)

@@ -52,7 +52,8 @@ class RobotParts:
     connects: list[tuple[str, str, str]] = field(default_factory=list)
     """(equality name, site 1, site 2) of every loop-closing connect."""
     chassis: mujoco.MjsGeom | None = None
-    """The vehicle's chassis geom, whose mass makes up the system mass."""
+    """The vehicle's chassis geom, whose mass makes up the system mass
+    (:func:`set_chassis_mass`)."""
 
 
 def spring_reference(stiffness: float, preload: float, rest: float = 0.0) -> float:
@@ -225,7 +226,6 @@ def add_arm(builder: SpecBuilder, parts: RobotParts) -> None:
             size=[0.03, 0.0, 0.0], mass=options.arm_ballast_mass,
             rgba=_rgba("0.4 0.4 0.4 1"), pos=builder.local("arm", rail_end),
         )
-        builder.moving_mass += options.arm_ballast_mass
     builder.body("arm", "rocker", pts["P"])
     toggle = kin.arm.slider_toggle_theta4
     backstop = 0.5 * (toggle + arm.theta4_right_stop)
@@ -264,7 +264,6 @@ def add_arm(builder: SpecBuilder, parts: RobotParts) -> None:
         pos=builder.local("slider", 0.5 * (pts["slider"] + pts["slider_pin_l11"])),
         xyaxes=np.concatenate([u, [0.0, 1.0, 0.0]]),
     )
-    builder.moving_mass += options.slider_mass
     builder.body("slider", "slider_coupler", pts["slider"])
     builder.joint("slider_coupler", "slider_coupler_joint", ccw)
     builder.bar("slider_coupler", pts["slider"], pts["C"], bars * arm.l4, name="l4")
@@ -317,7 +316,6 @@ def add_gripper_input(builder: SpecBuilder, parts: RobotParts) -> None:
     builder.joint("pusher_follower", "pusher_slot_joint", u, kind="slide")
     builder.geom("pusher_follower", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.004, 0.0, 0.0],
                  mass=0.002, rgba=_rgba("0.3 0.45 0.7 1"))
-    builder.moving_mass += 0.002
     builder.site("pusher_follower", "slot_pin", pts["bell_crank_tip"])
     parts.connects.extend([
         ("l11_loop", "l11_end", "l12_end"),
@@ -349,7 +347,6 @@ def add_palm(builder: SpecBuilder) -> None:
         size=[0.035, 0.006, 0.02], rgba=_rgba("0.3 0.45 0.7 1"),
         xyaxes=np.concatenate([a.o3.x, a.o3.y]),
     )
-    builder.moving_mass += options.palm_mass
 
 
 def _phalanx_box(
@@ -365,7 +362,6 @@ def _phalanx_box(
     finger = builder.assembly.params.finger  # one source with the model's grasp depth
     half = [0.5 * length, 0.5 * finger.phalanx_thickness, 0.5 * finger.phalanx_width]
     mass = options.phalanx_density * length * finger.phalanx_thickness * finger.phalanx_width
-    builder.moving_mass += mass
     builder.geom(
         body, "phalanx", name=name, size=half, mass=mass,
         pos=builder.local(body, 0.5 * (start + end)),
@@ -518,3 +514,43 @@ def add_actuators_sensors_keyframe(builder: SpecBuilder) -> None:
     )
     spec.add_key(name=HOME_KEYFRAME, ctrl=[a.angles["theta1"], 0.0])
 
+
+
+def moving_mass(model: mujoco.MjModel) -> float:
+    """Mass that moves relative to the vehicle (arm, gripper, fingers), kg, from ``model``.
+
+    The sum of the subtree masses of the vehicle body's children, as MuJoCo compiled them.
+    """
+    vehicle = model.body("vehicle").id
+    children = [body for body in range(1, model.nbody)
+                if body != vehicle and model.body_parentid[body] == vehicle]
+    return float(sum(model.body_subtreemass[body] for body in children))
+
+
+def set_chassis_mass(builder: SpecBuilder, parts: RobotParts, system_mass: float) -> float:
+    """Give the chassis the rest of ``system_mass`` (kg) beyond the moving parts; return it.
+
+    The moving mass is read from the compiled spec (:func:`moving_mass`), so that every geom's
+    mass counts once, as MuJoCo counts it, and nothing is added up by hand.
+
+    Raises
+    ------
+    ValueError
+        If the moving parts weigh ``system_mass`` or more.
+    """
+    if parts.chassis is None:
+        raise ValueError("the robot has no chassis geom yet (add_vehicle)")
+    parts.chassis.mass = system_mass  # a placeholder: the vehicle body needs a mass to compile
+    moving = moving_mass(builder.spec.compile())
+    chassis_mass = system_mass - moving
+    if chassis_mass <= 0.0:
+        raise ValueError(
+            f"the moving parts weigh {moving:.3f} kg, more than "
+            f"dynamics.system_mass = {system_mass} kg"
+        )
+    parts.chassis.mass = chassis_mass
+    builder.note(
+        f"Chassis mass {chassis_mass:.4g} kg: dynamics.system_mass minus the "
+        f"{moving:.4g} kg of the arm and gripper (the compiled subtree masses)."
+    )
+    return chassis_mass

@@ -50,7 +50,6 @@ class SpecBuilder:
         self.assembly = assembly
         self.options = options
         self.notes: list[str] = []
-        self.moving_mass = 0.0
         self._bodies: dict[str, mujoco.MjsBody] = {WORLD: spec.worldbody}
         self._origins: dict[str, FloatArray] = {WORLD: np.zeros(3)}
         self._classes: dict[str, mujoco.MjsDefault] = {WORLD: spec.default}
@@ -104,7 +103,6 @@ class SpecBuilder:
         }
         if name:
             attrs["name"] = name
-        self.moving_mass += mass
         return self.geom(body, cls, **attrs)
 
     def site(self, body: str, name: str, point: FloatArray) -> mujoco.MjsSite:
