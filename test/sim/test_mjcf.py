@@ -287,3 +287,25 @@ def test_mjcf_text_compiles_to_the_model_within_the_writers_six_digits():
     for array in ('body_pos', 'body_mass', 'jnt_range', 'qpos0', 'geom_size', 'site_pos'):
         assert getattr(written, array) == pytest.approx(getattr(exact, array), rel=1e-5,
                                                         abs=1e-6), array
+
+
+def test_an_including_scene_keeps_its_own_root_defaults(tmp_path):
+    """The robot's defaults are in class 'umlm', not in the root class an includer shares.
+
+    With them in the root class, the included file overrode the host's: the host's hinge got
+    the robot's 0.01 N*m*s/rad and its geom stopped colliding (contype 0).
+    """
+    (tmp_path / 'umlm.xml').write_text(build_mjcf())
+    (tmp_path / 'host.xml').write_text(
+        '<mujoco><default><joint damping="5"/><geom contype="1"/></default><worldbody>'
+        '<body name="door" pos="5 0 1"><joint name="door_hinge" axis="0 0 1"/>'
+        '<geom name="door_panel" type="box" size="0.5 0.02 1"/></body></worldbody>'
+        '<include file="umlm.xml"/></mujoco>')
+    model = mujoco.MjModel.from_xml_path(str(tmp_path / 'host.xml'))
+    assert model.joint('door_hinge').damping[0] == 5.0
+    assert model.geom('door_panel').contype == 1
+    options = SceneOptions()
+    assert model.joint('theta1_joint').damping[0] == pytest.approx(options.joint_damping)
+    assert model.joint('left_alpha2_joint').damping[0] == pytest.approx(
+        options.finger_joint_damping)
+    assert model.geom('l2').contype == 0

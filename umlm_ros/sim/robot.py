@@ -38,6 +38,7 @@ from umlm_ros.sim.scene_options import (
     MOTOR_TORQUE_SENSOR,
     PHALANX_BIT,
     PHALANX_NAMES,
+    ROBOT_CLASS,
     VEHICLE_ACTUATOR,
 )
 from umlm_ros.sim.spec_builder import WORLD, SpecBuilder
@@ -80,9 +81,14 @@ def _rgba(text: str) -> list[float]:
 
 
 def add_defaults(builder: SpecBuilder, friction: float) -> None:
-    """Set the root default and add the robot's classes (bars, phalanges, stops, sites)."""
+    """Add the robot's default class ``umlm`` and its classes (bars, phalanges, stops, sites).
+
+    The robot's own defaults (no bar collides, joint damping, site group, loop solref) are in
+    the class :data:`~umlm_ros.sim.scene_options.ROBOT_CLASS`, not in MuJoCo's root class
+    ``main``, which stays the including scene's.
+    """
     spec, options = builder.spec, builder.options
-    root = spec.default
+    root = spec.add_default(ROBOT_CLASS, spec.default)
     builder.note(
         "Linkage bars are visual and inertial only: contype = conaffinity = 0, so no bar "
         "collides with another bar, a phalanx or the object.",
@@ -157,7 +163,7 @@ def add_vehicle(builder: SpecBuilder, parts: RobotParts) -> None:
         f"([{params.vehicle.travel_min:.6g}, {params.vehicle.travel_max:.6g}] m), inside the "
         "ground plane.",
     )
-    builder.body(WORLD, "vehicle", origin)
+    builder.body(WORLD, "vehicle", origin, ROBOT_CLASS)
     builder.joint("vehicle", "vehicle_x_joint", [1.0, 0.0, 0.0], options.vehicle_x,
                   kind="slide", cls="stop", damping=[0.0, 0.0, 0.0],
                   range=[params.vehicle.travel_min, params.vehicle.travel_max])
@@ -471,8 +477,9 @@ def add_contacts_and_loops(builder: SpecBuilder, parts: RobotParts) -> None:
         "configuration (arm ABCG and the slider crank at C, l11 at the bell crank, the pin "
         "in the slot, and per finger l15 at l16's middle, l23 at N, l24 at S).",
     )
+    robot_class = builder.default(ROBOT_CLASS, WORLD)
     for name, site1, site2 in parts.connects:
-        spec.add_equality(name=name, type=mujoco.mjtEq.mjEQ_CONNECT,
+        spec.add_equality(default=robot_class, name=name, type=mujoco.mjtEq.mjEQ_CONNECT,
                           objtype=mujoco.mjtObj.mjOBJ_SITE, name1=site1, name2=site2)
 
 
@@ -493,13 +500,14 @@ def add_actuators_sensors_keyframe(builder: SpecBuilder) -> None:
         "jam there, with more torque needed to lift it out than the motor has.",
     )
     joint = mujoco.mjtTrn.mjTRN_JOINT
-    motor = spec.add_actuator(name=MOTOR_ACTUATOR, trntype=joint, target="theta1_joint",
-                              ctrlrange=[ctrl_low, ctrl_high],
+    robot_class = builder.default(ROBOT_CLASS, WORLD)
+    motor = spec.add_actuator(default=robot_class, name=MOTOR_ACTUATOR, trntype=joint,
+                              target="theta1_joint", ctrlrange=[ctrl_low, ctrl_high],
                               forcerange=[-options.motor_torque_limit,
                                           options.motor_torque_limit])
     motor.set_to_position(kp=options.motor_kp, kv=options.motor_kv)
-    drive = spec.add_actuator(name=VEHICLE_ACTUATOR, trntype=joint, target="vehicle_x_joint",
-                              ctrlrange=[-options.vehicle_speed_limit,
+    drive = spec.add_actuator(default=robot_class, name=VEHICLE_ACTUATOR, trntype=joint,
+                              target="vehicle_x_joint", ctrlrange=[-options.vehicle_speed_limit,
                                          options.vehicle_speed_limit],
                               forcerange=[-options.vehicle_force_limit,
                                           options.vehicle_force_limit])

@@ -24,6 +24,10 @@ MOTOR_ACTUATOR = "theta1_motor"
 VEHICLE_ACTUATOR = "vehicle_x_drive"
 MOTOR_TORQUE_SENSOR = "theta1_torque"
 HOME_KEYFRAME = "home"
+ROBOT_CLASS = "umlm"
+"""Default class of the robot: every robot default hangs below it, and the vehicle body (the
+robot's root) has it as its childclass, so that a scene that includes the robot keeps its own
+root defaults (MuJoCo Menagerie's pattern)."""
 PHALANX_NAMES = ("proximal", "middle", "distal")
 
 
