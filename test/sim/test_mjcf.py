@@ -5,8 +5,6 @@ warnings, no NaN, loop closure under a stated bound.
 """
 
 import math
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
 
 import mujoco
@@ -16,7 +14,7 @@ import pytest
 from umlm_ros.model import load_parameters
 from umlm_ros.model.kinematics import UMLMKinematics
 from umlm_ros.model.objects import pentagonal_prism_vertices
-from umlm_ros.sim.mjcf import build_mjcf, build_model, build_spec, main
+from umlm_ros.sim.mjcf import build_mjcf, build_model, build_spec
 from umlm_ros.sim.objects import OBJECT_NAMES
 from umlm_ros.sim.robot import spring_reference
 from umlm_ros.sim.scene import JOINT_STATE_NAMES, UMLMScene
@@ -252,28 +250,6 @@ def test_xml_explains_its_modelling_choices():
     for phrase in ('springref = -tau_s1 / k1', 'one coefficient per contact', 'connect',
                    'pin in the slot', 'about -y', 'preload'):
         assert phrase in text, phrase
-
-
-def test_writer_writes_a_file_mujoco_loads(tmp_path):
-    output = tmp_path / 'scene' / 'umlm_scene.xml'
-    assert main(['--output', str(output), '--object', 'cylinder']) == 0
-    model = mujoco.MjModel.from_xml_path(str(output))
-    assert model.geom('object_geom').type == mujoco.mjtGeom.mjGEOM_CYLINDER
-
-
-def test_writer_runs_as_a_module(tmp_path):
-    output = tmp_path / 'umlm_scene.xml'
-    result = subprocess.run(
-        [sys.executable, '-m', 'umlm_ros.sim.mjcf', '--output', str(output)],
-        capture_output=True, text=True, timeout=60, check=False,
-    )
-    assert result.returncode == 0, result.stderr
-    mujoco.MjModel.from_xml_path(str(output))
-
-
-def test_writer_reports_bad_arguments(tmp_path, capsys):
-    assert main(['--output', str(tmp_path / 'x.xml'), '--gripper-group', 'Z']) == 2
-    assert 'gripper_group' in capsys.readouterr().err
 
 
 def test_mjcf_text_compiles_to_the_model_within_the_writers_six_digits():

@@ -18,26 +18,20 @@ This module composes them: :func:`build_spec` returns the spec, :func:`build_mod
 --mjcf=...`` opens. MuJoCo's XML writer keeps 6 significant digits, so the text is for viewing
 and editing; simulate the compiled spec (:func:`build_model`), which is exact.
 
-Write the scene to a file::
-
-    python -m umlm_ros.sim.mjcf --output build/umlm_scene.xml [--object prism]
+``write_scene`` (:mod:`umlm_ros.tools.write_scene`) writes the text to a file.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 from collections.abc import Sequence
 from dataclasses import replace
-from pathlib import Path
 
 import mujoco
 
-from umlm_ros.model import ModelError, UMLMParameters, load_parameters
+from umlm_ros.model import UMLMParameters, load_parameters
 from umlm_ros.sim import robot, world
 from umlm_ros.sim.assembly import assemble
-from umlm_ros.sim.objects import OBJECT_NAMES
 from umlm_ros.sim.placement import default_grasp_depth, object_position, scene_object_shape
 from umlm_ros.sim.scene_options import SceneOptions, scene_options
 from umlm_ros.sim.spec_builder import SpecBuilder
@@ -144,55 +138,4 @@ def build_mjcf(
     MuJoCo's XML writer keeps 6 significant digits: the text is for the viewer and for reading;
     :func:`build_model` compiles the exact model.
     """
-    spec = build_spec(params, options, **overrides)
-    spec.compile()  # the writer needs a compiled spec for some defaults
-    return spec.to_xml()
-
-
-def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="write_scene",
-        description="Write the UMLM MuJoCo scene (MJCF) generated from the parameters.",
-    )
-    parser.add_argument("--output", type=Path, default=Path("build/umlm_scene.xml"),
-                        help="MJCF file to write (default: build/umlm_scene.xml)")
-    parser.add_argument("--params-file", type=Path, action="append", default=None,
-                        help="ROS 2 params file(s), may be repeated "
-                             "(default: the packaged config/umlm.yaml)")
-    parser.add_argument("--gripper-group", default=None, help="gripper group (A, B, ...)")
-    parser.add_argument("--object", default="sphere", choices=OBJECT_NAMES,
-                        help="grasped object (default: sphere)")
-    parser.add_argument("--object-pos", type=float, nargs=3, default=None,
-                        metavar=("X", "Y", "Z"),
-                        help="position of the object's centre in the world, m")
-    parser.add_argument("--support-height", type=float, default=None,
-                        help="pedestal height under the object, m (default: the height that "
-                             "puts the object at the grasp centre; 0: none)")
-    parser.add_argument("--slider-preload", type=float, default=SceneOptions.slider_preload,
-                        help="slider spring preload at the left stop, N")
-    return parser
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Write the scene; ``python -m umlm_ros.sim.mjcf --output X.xml``. Returns the exit code."""
-    args = _parser().parse_args(argv)
-    try:
-        params = load_parameters(args.params_file, args.gripper_group)
-        xml = build_mjcf(
-            params,
-            object_name=args.object,
-            object_pos=None if args.object_pos is None else tuple(args.object_pos),
-            support_height=args.support_height,
-            slider_preload=args.slider_preload,
-        )
-    except (ModelError, ValueError) as error:
-        print(f"umlm_ros.sim.mjcf: {error}", file=sys.stderr)
-        return 2
-    args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(xml, encoding="utf-8")
-    print(f"wrote {args.output}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    return build_spec(params, options, **overrides).to_xml()

@@ -10,8 +10,8 @@ def test_render_cycle_writes_a_png_of_the_phases(tmp_path):
     output = tmp_path / "cycle.png"
     environment = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
     result = subprocess.run(
-        [sys.executable, "-m", "umlm_ros.sim.render", "--output", str(output), "--width", "160",
-         "--height", "120"],
+        [sys.executable, "-m", "umlm_ros.tools.render_cycle", "--output", str(output),
+         "--width", "160", "--height", "120"],
         capture_output=True, text=True, timeout=300, env=environment,
     )
     assert result.returncode == 0, result.stderr
@@ -21,7 +21,7 @@ def test_render_cycle_writes_a_png_of_the_phases(tmp_path):
 
 def test_render_cycle_refuses_an_unknown_object(tmp_path):
     result = subprocess.run(
-        [sys.executable, "-m", "umlm_ros.sim.render", "--object", "cube", "--output",
+        [sys.executable, "-m", "umlm_ros.tools.render_cycle", "--object", "cube", "--output",
          str(tmp_path / "x.png")],
         capture_output=True, text=True, timeout=120,
     )
