@@ -16,10 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
-from umlm_ros.model import FingerKinematics, ModelError, load_parameters
+from umlm_ros.model import FingerKinematics, ModelError
 from umlm_ros.model.gripper_design import PAPER_TAU1
 from umlm_ros.model.kinetostatics import contact_forces, contact_jacobian, spring_torques
 from umlm_ros.model.paper_printed import contact_forces_as_printed
+from umlm_ros.tools.cli import add_params_arguments, parameters_from_arguments
 
 
 def force_maps(params, angle: float, tau1: float, samples: int = 41):
@@ -44,9 +45,7 @@ def _parser() -> argparse.ArgumentParser:
         prog="gripper_force_figures",
         description="Plot f1 and f2 over (d2, d3): our model beside the printed formula.",
     )
-    parser.add_argument("--gripper-group", default="B", help="gripper group (default B)")
-    parser.add_argument("--params-file", type=Path, action="append", default=None,
-                        help="ROS 2 params file(s) (default: the packaged config/umlm.yaml)")
+    add_params_arguments(parser)
     parser.add_argument("--angle", type=float, default=45.0, help="alpha2 = alpha3, deg")
     parser.add_argument("--output-dir", type=Path, default=Path("build/figures"))
     return parser
@@ -56,7 +55,7 @@ def main(args: Sequence[str] | None = None) -> int:
     """Write the two figures; return the process exit code."""
     options = _parser().parse_args(args)
     try:
-        params = load_parameters(options.params_file, options.gripper_group)
+        params = parameters_from_arguments(options)
         grid2, grid3, ours, printed = force_maps(params, math.radians(options.angle), PAPER_TAU1)
     except ModelError as error:
         print(f"gripper_force_figures: {error}", file=sys.stderr)

@@ -20,10 +20,10 @@ from umlm_ros.model import (
     CycleSweep,
     ModelError,
     UMLMKinematics,
-    load_parameters,
     loading_cycle_sweep,
 )
 from umlm_ros.model.parameters import flatten, spec_of
+from umlm_ros.tools.cli import add_params_arguments, parameters_from_arguments
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -31,9 +31,7 @@ def _parser() -> argparse.ArgumentParser:
         prog="kinematics_report",
         description="Solve the UMLM's kinematics over a loading cycle and plot Fig. 3b.",
     )
-    parser.add_argument("--params-file", type=Path, default=None,
-                        help="ROS 2 params file (default: the packaged config/umlm.yaml)")
-    parser.add_argument("--gripper-group", default=None, help="gripper group (A, B, ...)")
+    add_params_arguments(parser)
     parser.add_argument("--output-dir", type=Path, default=Path("build/report"),
                         help="where the PNG and CSV go (default: build/report)")
     parser.add_argument("--theta1-home", type=float, default=60.0,
@@ -147,7 +145,7 @@ def main(args: Sequence[str] | None = None) -> int:
     """Run the report; return the process exit code (2 on a model error)."""
     options = _parser().parse_args(args)
     try:
-        params = load_parameters(options.params_file, options.gripper_group)
+        params = parameters_from_arguments(options)
         kin = UMLMKinematics(params)
         sweep = loading_cycle_sweep(
             kin,

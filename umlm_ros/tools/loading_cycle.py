@@ -37,6 +37,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from umlm_ros.model import ModelError, load_parameters
+from umlm_ros.model.parameters import default_config_path
 from umlm_ros.model.phases import CYCLE, Phase
 from umlm_ros.nodes.bag_recorder import BagRecorder
 from umlm_ros.nodes.bringup import SUITE
@@ -44,6 +46,7 @@ from umlm_ros.nodes.conversions import plan_values, stamp_ns_of, vector_of
 from umlm_ros.nodes.force_estimator import ForceEstimator
 from umlm_ros.nodes.launching import EXECUTORS, run_nodes
 from umlm_ros.sim.objects import OBJECT_NAMES
+from umlm_ros.tools.cli import add_params_arguments
 
 PROCESS_NAME = "loading_cycle"
 PHALANGES = tuple(f"{side}_{index}" for side in ("left", "right") for index in (1, 2, 3))
@@ -61,9 +64,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--object", choices=OBJECT_NAMES, default="sphere",
                         help="the object to load (default: sphere)")
-    parser.add_argument("--gripper-group", default="B",
-                        help="gripper design group: A, B or a group a params file adds "
-                             "(default: B)")
+    add_params_arguments(parser)  # both go to every node, over the packaged defaults
     parser.add_argument("--release", action="store_true",
                         help="release the object after the hold and retract to IDLE")
     parser.add_argument("--hold-time", type=float, default=2.0,
@@ -284,8 +285,17 @@ def main(args: Sequence[str] | None = None) -> int:
     if not (math.isfinite(options.real_time_factor) and 0.0 <= options.real_time_factor <= 100):
         print("loading_cycle: --real-time-factor must be in [0, 100]", file=sys.stderr)
         return 2
-    ros_args = ["-p", f"object:={options.object}", "-p", f"gripper_group:={options.gripper_group}",
-                "-p", f"real_time_factor:={options.real_time_factor:g}"]
+    files = options.params_file or []
+    try:  # what the nodes will declare: the packaged defaults, then the files, then the group
+        params = load_parameters([default_config_path(), *files], options.gripper_group)
+    except ModelError as error:
+        print(f"loading_cycle: {error}", file=sys.stderr)
+        return 2
+    ros_args = [item for path in files for item in ("--params-file", str(path))]
+    ros_args += ["-p", f"object:={options.object}",
+                 "-p", f"real_time_factor:={options.real_time_factor:g}"]
+    if options.gripper_group is not None:
+        ros_args += ["-p", f"gripper_group:={options.gripper_group}"]
     if "--ros-args" in argv:
         index = argv.index("--ros-args")
         argv = argv[:index + 1] + ros_args + argv[index + 1:]
@@ -314,7 +324,7 @@ def main(args: Sequence[str] | None = None) -> int:
     ] + [make_driver]
     if not options.no_record:
         factories.insert(0, make_recorder)  # first: it subscribes as early as it can
-    print(f"loading_cycle: the {options.object}, gripper group {options.gripper_group}, "
+    print(f"loading_cycle: the {options.object}, gripper group {params.gripper_group}, "
           f"real_time_factor {options.real_time_factor:g}", flush=True)
     verdict: list[int] = []
 

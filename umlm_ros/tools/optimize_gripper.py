@@ -21,7 +21,7 @@ from typing import TextIO
 import numpy as np
 import yaml
 
-from umlm_ros.model import ModelError, UMLMKinematics, load_parameters
+from umlm_ros.model import ModelError, UMLMKinematics
 from umlm_ros.model.gripper_design import (
     BOUNDS,
     DESIGN_NAMES,
@@ -36,6 +36,7 @@ from umlm_ros.model.gripper_design import (
     robust_score,
 )
 from umlm_ros.model.pso import Generation, PSOResult, minimize
+from umlm_ros.tools.cli import add_params_arguments, parameters_from_arguments
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -53,8 +54,7 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--restarts", type=int, default=1,
                         help="independent runs (the paper made 100)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the first run")
-    parser.add_argument("--params-file", type=Path, action="append", default=None,
-                        help="ROS 2 params file(s) (default: the packaged config/umlm.yaml)")
+    add_params_arguments(parser, gripper_group=False)  # it designs a group, it uses none
     parser.add_argument("--group-name", default=None,
                         help="name of the written group (default: pso_<objective>)")
     parser.add_argument("--output-dir", type=Path, default=Path("build/optimize_gripper"),
@@ -187,7 +187,7 @@ def main(args: Sequence[str] | None = None) -> int:
                   "too small", file=sys.stderr)
             return 2
     try:
-        params = load_parameters(options.params_file)
+        params = parameters_from_arguments(options)
     except ModelError as error:
         print(f"optimize_gripper: {error}", file=sys.stderr)
         return 2

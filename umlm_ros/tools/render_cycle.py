@@ -18,10 +18,11 @@ from pathlib import Path  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from umlm_ros.model import ModelError, load_parameters  # noqa: E402
+from umlm_ros.model import ModelError  # noqa: E402
 from umlm_ros.sim.objects import OBJECT_NAMES  # noqa: E402
 from umlm_ros.sim.render import render_cycle  # noqa: E402
 from umlm_ros.sim.scene import UMLMScene  # noqa: E402
+from umlm_ros.tools.cli import add_params_arguments, parameters_from_arguments  # noqa: E402
 
 PROG = "render_cycle"
 
@@ -32,10 +33,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--object", default="sphere", choices=OBJECT_NAMES,
                         help="grasped object (default: sphere)")
-    parser.add_argument("--params-file", type=Path, action="append", default=None,
-                        help="ROS 2 params file(s), may be repeated "
-                             "(default: the packaged config/umlm.yaml)")
-    parser.add_argument("--gripper-group", default=None, help="gripper group (A, B, ...)")
+    add_params_arguments(parser)
     parser.add_argument("--output", type=Path, default=Path("build/cycle.png"),
                         help="PNG to write (default: build/cycle.png)")
     parser.add_argument("--width", type=int, default=400, help="width of one snapshot, px")
@@ -47,7 +45,7 @@ def main(args: Sequence[str] | None = None) -> int:
     """Render the snapshots; return the process exit code."""
     options = _parser().parse_args(args)
     try:
-        params = load_parameters(options.params_file, options.gripper_group)
+        params = parameters_from_arguments(options)
         scene = UMLMScene.from_parameters(params, object_name=options.object)
         images, captions = render_cycle(scene, options.width, options.height)
     except (ModelError, ValueError) as error:

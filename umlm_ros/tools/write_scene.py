@@ -12,10 +12,11 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from umlm_ros.model import ModelError, load_parameters
+from umlm_ros.model import ModelError
 from umlm_ros.sim.mjcf import build_mjcf
 from umlm_ros.sim.objects import OBJECT_NAMES
 from umlm_ros.sim.scene_options import SceneOptions
+from umlm_ros.tools.cli import add_params_arguments, parameters_from_arguments
 
 PROG = "write_scene"
 
@@ -27,10 +28,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--output", type=Path, default=Path("build/umlm_scene.xml"),
                         help="MJCF file to write (default: build/umlm_scene.xml)")
-    parser.add_argument("--params-file", type=Path, action="append", default=None,
-                        help="ROS 2 params file(s), may be repeated "
-                             "(default: the packaged config/umlm.yaml)")
-    parser.add_argument("--gripper-group", default=None, help="gripper group (A, B, ...)")
+    add_params_arguments(parser)
     parser.add_argument("--object", default="sphere", choices=OBJECT_NAMES,
                         help="grasped object (default: sphere)")
     parser.add_argument("--object-pos", type=float, nargs=3, default=None,
@@ -48,7 +46,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Write the scene; return the exit code (0 written, 2 bad arguments or parameters)."""
     args = _parser().parse_args(argv)
     try:
-        params = load_parameters(args.params_file, args.gripper_group)
+        params = parameters_from_arguments(args)
         xml = build_mjcf(
             params,
             object_name=args.object,
