@@ -43,8 +43,8 @@ from umlm_ros.nodes.markers import (
     WRENCH_NAMES,
     Markers,
 )
-from umlm_ros.sim.mjcf import CHASSIS_CENTRE
 from umlm_ros.sim.readout import PHALANX_BODIES, linkage_points
+from umlm_ros.sim.robot import CHASSIS_CENTRE
 
 TOLERANCE = 1e-3  # m: the bound on a marker point's distance from the simulator's body
 PARAMS = load_parameters()

@@ -59,8 +59,8 @@ from umlm_ros.nodes.force_estimator import WRENCH_NAMES
 from umlm_ros.nodes.launching import run_nodes
 from umlm_ros.nodes.parameters import NodeParameter, declare, declare_umlm_parameters
 from umlm_ros.nodes.throttle import WarningThrottle
-from umlm_ros.sim.mjcf import CHASSIS_CENTRE, CHASSIS_HALF_SIZE, CHASSIS_TOP
 from umlm_ros.sim.objects import OBJECT_NAMES, object_shape
+from umlm_ros.sim.robot import CHASSIS_CENTRE, CHASSIS_HALF_SIZE, CHASSIS_TOP
 
 NODE_NAME = "markers"
 DEFAULT_NAMESPACE = "/umlm"
