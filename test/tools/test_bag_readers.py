@@ -23,6 +23,7 @@ CONTRACT = {
     '/umlm/odom': 'nav_msgs/msg/Odometry',
     '/umlm/phase': 'std_msgs/msg/String',
     '/umlm/plan': 'sensor_msgs/msg/JointState',
+    '/umlm/markers': 'visualization_msgs/msg/MarkerArray',
     '/umlm/planner/status': 'std_msgs/msg/String',
     '/umlm/sim/object_pose': 'geometry_msgs/msg/PoseStamped',
     '/umlm/target_pose': 'geometry_msgs/msg/PoseStamped',
