@@ -1,6 +1,7 @@
 """The phase machine without ROS or MuJoCo: guards, commands, timeouts, requests."""
 
 import math
+import random
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -262,3 +263,199 @@ def test_docs_phases_md_is_the_generated_diagram():
     docs = Path(__file__).resolve().parents[2] / "docs" / "phases.md"
     assert docs.read_text() == diagram_markdown(), \
         "regenerate: python -m umlm_ros.model.phases > docs/phases.md"
+
+
+# ---------------------------------------------------------------------- HOLD: a lost object
+FINGERS = tuple(math.radians(angle) for angle in (70.0, 35.0, 36.0, 70.0, 35.0, 36.0))
+
+
+def held(m, grasp_force=None, finger_angles=FINGERS):
+    """A machine in HOLD with the object held: slider 20.5 mm, the fingers at FINGERS."""
+    feed = Feed(m, start=replace(HOME, finger_angles=finger_angles))
+    feed.take(m.start(PLAN, feed.now))
+    feed.hold(0.1, vehicle_x=PLAN.vehicle_x)
+    feed.hold(0.5, theta1=PLAN.theta1_pregrasp, theta0=PLAN.theta0)
+    feed.hold(0.5, theta1=math.radians(137.4), slider_travel=0.0205, grasp_force=grasp_force)
+    feed.hold(0.2, theta0=PLAN.theta0 + math.radians(1.0))
+    feed.hold(0.5, theta1=PLAN.theta1_lift + math.radians(1.0), theta0=math.radians(72.0))
+    assert m.phase is Phase.HOLD
+    return feed
+
+
+def lost_step(steps):
+    return next(step for step in steps if Phase.FAULT in step.entered)
+
+
+def test_a_held_object_stays_in_hold_for_as_long_as_nothing_moves():
+    m = machine()
+    feed = held(m, grasp_force=90.0)
+    feed.hold(30.0, slider_travel=0.0205 + 0.0009, grasp_force=85.0,
+              finger_angles=tuple(a + math.radians(4.9) for a in FINGERS))
+    assert m.phase is Phase.HOLD and not m.degraded
+
+
+@pytest.mark.parametrize(("changes", "reason"), [
+    ({"slider_travel": 0.0205 - 0.004}, "object lost: slider travel 16.50 mm moved -4.00 mm "
+                                        "from its 20.50 mm in HOLD (tolerance 1 mm)"),
+    ({"finger_angles": (*FINGERS[:3], FINGERS[3] + math.radians(44.0), *FINGERS[4:])},
+     "object lost: finger angle 4 of 6 moved +44.0 deg from its HOLD value (tolerance 5.0 deg)"),
+    ({"grasp_force": 0.4}, "object lost: estimated grasp force 0.4 N below 2 N"),
+])
+def test_a_lost_object_in_hold_faults_with_the_reason(changes, reason):
+    m = machine()
+    feed = held(m, grasp_force=90.0)
+    steps = feed.hold(0.5, **changes)
+    assert m.phase is Phase.FAULT and m.reason == reason
+    fault = lost_step(steps)
+    assert fault.entered == (Phase.FAULT,) and fault.reasons == (reason,)
+    assert fault.vehicle_speed == 0.0
+    assert fault.motor.position == feed.now.theta1 and fault.motor.effort == m.settings.hold_torque
+    # Each sign must last settle_time: FAULT 0.2 s after the change, not at once.
+    assert steps.index(fault) == pytest.approx(m.settings.settle_time / 0.01, abs=1)
+
+
+def test_a_blip_shorter_than_settle_time_is_no_loss():
+    m = machine()
+    feed = held(m, grasp_force=90.0)
+    feed.hold(0.15, slider_travel=0.010, grasp_force=0.0,
+              finger_angles=tuple(a + 0.5 for a in FINGERS))
+    feed.hold(1.0, slider_travel=0.0205, grasp_force=90.0, finger_angles=FINGERS)
+    assert m.phase is Phase.HOLD
+
+
+def test_without_an_estimate_or_finger_angles_hold_watches_what_is_measured():
+    m = machine()
+    feed = held(m, grasp_force=None, finger_angles=())
+    feed.hold(2.0, grasp_force=None)  # no estimate: nothing to say about the force
+    assert m.phase is Phase.HOLD and m.degraded
+    feed.hold(0.5, grasp_force=50.0)  # the estimator is back: it is used again
+    assert m.phase is Phase.HOLD and not m.degraded
+    feed.hold(0.5, grasp_force=1.0)
+    assert m.phase is Phase.FAULT and "estimated grasp force 1.0 N" in m.reason
+
+
+def test_release_from_hold_is_not_a_lost_object():
+    m = machine()
+    feed = held(m, grasp_force=90.0)
+    feed.take(m.release(feed.now))
+    feed.hold(0.5, theta1=RELEASE_TOP, slider_travel=0.0, grasp_force=0.0)
+    assert Phase.FAULT not in feed.entered and m.phase is Phase.RETRACT
+
+
+# ---------------------------------------------------------------------- safety properties
+from hypothesis import given  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+MOTOR_PEAK_SPEED = 2.0  # rad/s, the motor's no-load speed (config/umlm.yaml)
+MOTOR_PEAK_TORQUE = 60.0  # N*m, its peak torque
+ACTIVE = [phase for phase in Phase if phase not in (Phase.IDLE, Phase.HOLD, Phase.FAULT)]
+
+
+# The states of a measured cycle, in order (as held() feeds them): a random walk over them,
+# with random values mixed in, reaches every phase and every guard.
+SCRIPT = [
+    {},  # home
+    {"vehicle_x": PLAN.vehicle_x},
+    {"theta1": PLAN.theta1_pregrasp, "theta0": PLAN.theta0},
+    {"theta1": math.radians(137.4), "slider_travel": 0.0205},
+    {"theta0": PLAN.theta0 + math.radians(1.0)},
+    {"theta1": PLAN.theta1_lift + math.radians(1.0), "theta0": math.radians(72.0)},
+    {"theta1": RELEASE_TOP, "slider_travel": 0.0},
+    {"theta1": math.radians(60.0), "slider_travel": STROKE},
+]
+RANDOM_FIELDS = {"theta1": (0.0, 6.3), "theta0": (0.0, 3.2), "slider_travel": (-0.005, 0.03),
+                 "vehicle_x": (-2.0, 2.0), "theta1_velocity": (-3.0, 3.0),
+                 "slider_velocity": (-0.1, 0.1), "vehicle_velocity": (-1.5, 1.5)}
+SETTINGS = st.fixed_dictionaries({
+    "vehicle_speed_max": st.floats(0.01, 1.0), "vehicle_accel_max": st.floats(0.01, 5.0),
+    "descend_speed": st.floats(0.01, 2.0), "grasp_torque": st.floats(1.0, 60.0),
+    "settle_time": st.sampled_from([0.0, 0.05, 0.2]),
+    "descend_timeout": st.sampled_from([0.1, 1.0, 20.0]),
+    "grasp_timeout": st.sampled_from([0.1, 1.0, 15.0]),
+    "lift_timeout": st.sampled_from([0.1, 20.0]),
+})
+PHASE_REQUESTS = {Phase.IDLE: ("start", 0.3), Phase.HOLD: ("release", 0.05),
+                  Phase.FAULT: ("reset_fault", 0.2)}
+
+
+def run_random(settings, seed, count=60):
+    """Feed a machine ``count`` random states; yield (machine, request or None, phase before,
+    entered_at before, measurement, step) for every input it took.
+
+    A random walk over SCRIPT from each start, each state held for 1-30 samples of 10 ms,
+    some fields random, some gaps past any timeout, the requests of the phase (start, release,
+    reset_fault) now and then, rarely an abort or a request in the wrong phase.
+    """
+    rng = random.Random(seed)
+    m = machine(**settings)
+    now, stage, script = HOME, 0, {}
+    yield m, "start", Phase.IDLE, 0.0, now, m.start(PLAN, now)
+    for _ in range(count):
+        stage = min(max(stage + rng.choices([-1, 0, 1, 2], [0.1, 0.35, 0.5, 0.05])[0], 0),
+                    len(SCRIPT) - 1)
+        script.update(SCRIPT[stage])
+        values = dict(script)
+        for name, (low, high) in RANDOM_FIELDS.items():
+            if rng.random() < 0.05:
+                values[name] = rng.uniform(low, high)
+        values["grasp_force"] = rng.choice([None, 90.0, 90.0, 5.0, 1.0, 0.0,
+                                            rng.uniform(0.0, 300.0)])
+        values["finger_angles"] = rng.choice([(), FINGERS, FINGERS, tuple(
+            rng.uniform(-0.5, 2.5) for _ in FINGERS)])
+        dt = 0.01 if rng.random() < 0.85 else rng.choice([0.0, 0.3, 25.0, rng.uniform(0, 40)])
+        for index in range(rng.randint(1, 30)):
+            now = replace(now, time=now.time + (dt if index == 0 else 0.01), **values)
+            request, chance = PHASE_REQUESTS.get(m.phase, (None, 0.0))
+            if rng.random() >= chance:
+                request = None
+            if rng.random() < 0.01:
+                request = rng.choice(["abort", "start", "release", "reset_fault"])
+            before, entered_at = m.phase, m.entered_at
+            try:
+                step = (m.update(now) if request is None
+                        else m.start(PLAN, now) if request == "start"
+                        else m.release(now) if request == "release"
+                        else m.fault("abort requested", now) if request == "abort"
+                        else m.reset_fault(now))
+            except PhaseError:
+                continue
+            if request == "start":
+                stage, script = 0, {}
+            yield m, request, before, entered_at, now, step
+
+
+@given(SETTINGS, st.integers(0, 2**32 - 1))
+def test_no_command_above_its_limit_and_no_timeout_without_fault(settings, seed):
+    """Safety over random measurement sequences and requests: every motor command within the
+    phase's and the motor's limits, every vehicle speed within the speed and acceleration
+    limits (0 outside APPROACH), and a measurement past an active phase's timeout always
+    leads to FAULT, so that no active phase outlives its timeout."""
+    s = PhaseSettings(**settings)
+    speeds = {s.hold_speed, s.descend_speed, s.grasp_speed, s.lift_speed, s.release_speed,
+              s.retract_speed}
+    torques = {s.hold_torque, s.descend_torque, s.grasp_torque, s.lift_torque}
+    sent, sent_at = 0.0, HOME.time  # the last vehicle speed sent, and the sample it was on
+    for m, request, before, entered_at, now, step in run_random(settings, seed):
+        if step.motor is not None:
+            command = step.motor
+            assert math.isfinite(command.position)
+            assert command.velocity in speeds and 0.0 < command.velocity <= MOTOR_PEAK_SPEED
+            assert command.effort in torques and 0.0 < command.effort <= MOTOR_PEAK_TORQUE
+        if step.vehicle_speed is not None:
+            speed = step.vehicle_speed
+            assert math.isfinite(speed) and abs(speed) <= s.vehicle_speed_max + 1e-12
+            if m.phase is not Phase.APPROACH:
+                assert speed == 0.0  # every other phase stands still
+            else:  # never faster than the acceleration limit allows since the last command
+                limit = s.vehicle_accel_max * (now.time - sent_at)
+                assert abs(speed - sent) <= limit + 1e-9, (speed, sent, limit)
+            sent = speed
+        if m.phase is not Phase.APPROACH:
+            sent = 0.0  # the machine's own command restarts from standing
+        sent_at = now.time
+        if before in ACTIVE and now.time - entered_at > s.timeout(before):
+            assert step.entered == (Phase.FAULT,), (before, step)
+            if request is None:  # (an abort is FAULT too, with its own reason)
+                assert step.reasons[0].startswith(f"{before.value} timed out after"), step
+        if m.phase in ACTIVE:
+            assert now.time - m.entered_at <= s.timeout(m.phase)

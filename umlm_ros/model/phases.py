@@ -18,7 +18,11 @@ GRASP     theta1 down to ``theta1_lock`` less         slider stopped (at its rig
                                                        estimate is available
 LOCKED    theta1 on to ``theta1_lift``                 theta0 risen by ``lift_detect_angle``
 LIFT      (the same target: topology 1 again)          theta1 settled near ``theta1_lift``
-HOLD      (holds)                                      ``release``
+HOLD      (holds)                                      ``release``; FAULT if the object is
+                                                       lost (``object_lost``: the slider or
+                                                       a finger moved from its HOLD value,
+                                                       or the estimated grasp force fell
+                                                       below ``hold_force_threshold``)
 RELEASE   theta1 up to where the slider is back at     slider back at its left stop, theta1
           its left stop at this theta0 (topology 2:    settled
           the gripper opens where the arm is)
@@ -27,8 +31,11 @@ FAULT     vehicle stop, motor holds where it is        ``reset_fault`` -> IDLE
 ========  ===========================================  ======================================
 
 Every active phase (APPROACH ... RETRACT) has a timeout that leads to FAULT with a reason;
-IDLE, HOLD and FAULT wait for a request and have none. ``abort`` and :meth:`PhaseMachine.fault`
-lead to FAULT from any phase.
+IDLE, HOLD and FAULT wait for a request and have none. HOLD watches the grasp: the object held
+keeps the slider and the fingers where they were on entering HOLD (the motor holds theta1), so
+a slider or a finger that moves away from there, or an estimated grasp force that falls,
+means the object slipped or was dropped (``object lost: ...``, FAULT). ``abort`` and
+:meth:`PhaseMachine.fault` lead to FAULT from any phase.
 
 Why RELEASE opens the gripper where the arm is: with theta1 increasing the slider spring wins
 over the arm's weight (the brake at G holds theta0), so the mechanism runs the grasp backwards
@@ -79,8 +86,19 @@ CYCLE = (Phase.APPROACH, Phase.DESCEND, Phase.GRASP, Phase.LOCKED, Phase.LIFT, P
 RESTING = frozenset({Phase.IDLE, Phase.HOLD, Phase.FAULT})
 """Phases that wait for a request; the others time out."""
 
+WAITING = frozenset({Phase.IDLE, Phase.FAULT})
+"""Phases that only a request leaves (HOLD also leaves on a lost object)."""
+
+IN_HAND = frozenset({Phase.GRASP, Phase.LOCKED, Phase.LIFT, Phase.HOLD})
+"""Phases from closing the grip to holding: the force estimate is wanted (a guard of GRASP and
+of HOLD); without it the kinematic guards alone decide (degraded)."""
+
 SLIDER_FREE = frozenset({Phase.GRASP, Phase.RELEASE})
 """Phases in which the slider may travel (topology 2)."""
+
+
+FINGER_JOINTS = tuple(f"{side}_alpha{index}" for side in ("left", "right") for index in (1, 2, 3))
+"""The ``joint_states`` names of :attr:`Measurement.finger_angles`, in that order."""
 
 
 class PhaseError(ModelError):
@@ -154,6 +172,18 @@ class PhaseSettings:
     lift_timeout: float = _param(20.0, "s", 0.1, 600.0, "LIFT timeout")
     release_timeout: float = _param(15.0, "s", 0.1, 600.0, "RELEASE timeout")
     retract_timeout: float = _param(20.0, "s", 0.1, 600.0, "RETRACT timeout")
+    hold_travel_tolerance: float = _param(
+        0.001, "m", 1e-5, 0.02,
+        "in HOLD, slider travel moved this far from its value on entering HOLD (for "
+        "settle_time) means the object is lost")
+    hold_finger_tolerance: float = _param(
+        math.radians(5.0), "rad", 1e-3, 1.0,
+        "in HOLD, a finger joint angle moved this far from its value on entering HOLD (for "
+        "settle_time) means the object is lost")
+    hold_force_threshold: float = _param(
+        2.0, "N", 0.0, 200.0,
+        "in HOLD, while the estimator publishes, an estimated total grasp force below this "
+        "(for settle_time) means the object is lost")
 
     def __post_init__(self) -> None:
         for item in fields(self):
@@ -198,6 +228,9 @@ class Measurement:
 
     ``grasp_force`` is the estimator's total pressing force over the phalanges (N), or None
     when no fresh estimate is available (the guards then decide on kinematics alone).
+    ``finger_angles`` are the finger joint angles (rad; ``joint_states``' ``left_alpha1`` ...
+    ``right_alpha3``), or empty when they are not measured (HOLD then watches the slider and
+    the estimate alone).
     """
 
     time: float
@@ -209,6 +242,7 @@ class Measurement:
     slider_velocity: float = 0.0
     vehicle_velocity: float = 0.0
     grasp_force: float | None = None
+    finger_angles: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -239,6 +273,8 @@ TRANSITIONS: list[dict[str, Any]] = [
     {"trigger": "advance", "source": Phase.LIFT, "dest": Phase.HOLD,
      "conditions": "at_lift_target"},
     {"trigger": "release", "source": Phase.HOLD, "dest": Phase.RELEASE},
+    {"trigger": "advance", "source": Phase.HOLD, "dest": Phase.FAULT,
+     "conditions": "object_lost"},
     {"trigger": "advance", "source": Phase.RELEASE, "dest": Phase.RETRACT,
      "conditions": "gripper_open"},
     {"trigger": "advance", "source": Phase.RETRACT, "dest": Phase.IDLE,
@@ -271,6 +307,9 @@ class _Guards:
 
     def at_lift_target(self, event: EventData) -> bool:
         return self._owner._settled_at(event.kwargs["measurement"], self._owner.plan.theta1_lift)
+
+    def object_lost(self, event: EventData) -> bool:
+        return self._owner._object_lost(event.kwargs["measurement"])
 
     def gripper_open(self, event: EventData) -> bool:
         return self._owner._gripper_open(event.kwargs["measurement"])
@@ -324,6 +363,8 @@ class PhaseMachine:
         self._theta0_at_lock = 0.0
         self._theta0_at_grasp = 0.0
         self._release_target = 0.0
+        self._held_grasp: Measurement | None = None  # the measurement HOLD was entered on
+        self._loss = ""  # why the object counts as lost
 
     # ------------------------------------------------------------------ read-outs
     @property
@@ -438,7 +479,7 @@ class PhaseMachine:
         self._last = measurement
         # Chain: a phase whose guard already holds is entered and left in the same step.
         for _ in range(len(Phase)):
-            if self.phase in RESTING or not self._guards.advance(measurement=measurement):
+            if self.phase in WAITING or not self._guards.advance(measurement=measurement):
                 break
         if self.phase is Phase.APPROACH:
             self._vehicle = self._vehicle_speed(measurement, previous)
@@ -469,6 +510,8 @@ class PhaseMachine:
         elif phase is Phase.LOCKED:
             self._theta0_at_lock = measurement.theta0
             self._motor = MotorCommand(plan.theta1_lift, s.lift_speed, s.lift_torque)
+        elif phase is Phase.HOLD:
+            self._held_grasp = measurement
         elif phase is Phase.RELEASE:
             self._release_target = self._release_theta1(measurement.theta0) + s.release_margin
             self._motor = MotorCommand(self._release_target, s.release_speed, s.lift_torque)
@@ -524,6 +567,43 @@ class PhaseMachine:
     def _arm_rising(self, m: Measurement) -> bool:
         return m.theta0 - self._theta0_at_lock >= self.settings.lift_detect_angle
 
+    def _object_lost(self, m: Measurement) -> bool:
+        """Whether the grasp taken on entering HOLD is gone (each sign held ``settle_time``).
+
+        Held, the object keeps the slider travel and the finger angles where they were (the
+        motor holds theta1; a dropped sphere lets the fingers close 44 deg further, an opened
+        grip lets the slider run back), and the estimate keeps its force.
+        """
+        s, held = self.settings, self._held_grasp
+        if held is None:
+            return False
+        signs = []
+        moved = m.slider_travel - held.slider_travel
+        if self._held("slider moved in HOLD", abs(moved) > s.hold_travel_tolerance, m.time):
+            signs.append(f"slider travel {m.slider_travel * 1e3:.2f} mm moved "
+                         f"{moved * 1e3:+.2f} mm from its {held.slider_travel * 1e3:.2f} mm "
+                         f"in HOLD (tolerance {s.hold_travel_tolerance * 1e3:g} mm)")
+        if len(m.finger_angles) == len(held.finger_angles) and m.finger_angles:
+            turns = [now - then for now, then in zip(m.finger_angles, held.finger_angles,
+                                                     strict=True)]
+            worst = max(range(len(turns)), key=lambda i: abs(turns[i]))
+            if self._held("finger moved in HOLD", abs(turns[worst]) > s.hold_finger_tolerance,
+                          m.time):
+                signs.append(f"finger angle {worst + 1} of {len(turns)} moved "
+                             f"{math.degrees(turns[worst]):+.1f} deg from its HOLD value "
+                             f"(tolerance {math.degrees(s.hold_finger_tolerance):.1f} deg)")
+        if m.grasp_force is None:
+            self.degraded = True
+            self._since.pop("grasp force low in HOLD", None)
+        else:
+            self.degraded = False
+            if self._held("grasp force low in HOLD", m.grasp_force < s.hold_force_threshold,
+                          m.time):
+                signs.append(f"estimated grasp force {m.grasp_force:.1f} N below "
+                             f"{s.hold_force_threshold:g} N")
+        self._loss = "object lost: " + "; ".join(signs) if signs else ""
+        return bool(signs)
+
     def _gripper_open(self, m: Measurement) -> bool:
         at_stop = m.slider_travel <= self.settings.slider_tolerance
         return self._held("gripper open", at_stop and abs(m.theta1_velocity)
@@ -551,6 +631,8 @@ class PhaseMachine:
             return f"gripper open: slider at {m.slider_travel * 1e3:.2f} mm"
         if phase is Phase.IDLE:
             return f"retracted: theta1 {deg(m.theta1):.2f} deg"
+        if phase is Phase.FAULT:
+            return self._loss
         return ""
 
     def _waiting_for(self, m: Measurement) -> str:

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from umlm_ros.model.phases import CyclePlan, Measurement, Phase, PhaseMachine, Step
+from umlm_ros.model.phases import FINGER_JOINTS, CyclePlan, Measurement, Phase, PhaseMachine, Step
 from umlm_ros.sim.scene import UMLMScene
 
 PHASES = (Phase.DESCEND, Phase.GRASP, Phase.LIFT, Phase.HOLD)
@@ -162,6 +162,7 @@ def measure(scene: UMLMScene, grasp_force: float | None = None) -> Measurement:
         time=scene.time, theta1=q["theta1"], theta0=q["theta0"], slider_travel=q["slider"],
         vehicle_x=q["vehicle_x"], theta1_velocity=v["theta1"], slider_velocity=v["slider"],
         vehicle_velocity=v["vehicle_x"], grasp_force=grasp_force,
+        finger_angles=tuple(q[name] for name in FINGER_JOINTS),
     )
 
 
