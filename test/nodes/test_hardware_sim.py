@@ -46,6 +46,7 @@ CONTRACT_TOPICS = {
 CONTRACT_SERVICES = {
     '/umlm/sim/reset': 'std_srvs/srv/Trigger',
     '/umlm/sim/pause': 'std_srvs/srv/SetBool',
+    '/umlm/sim/drop_object': 'std_srvs/srv/Trigger',
 }
 HOME_THETA1 = math.radians(60.0)
 
@@ -355,6 +356,23 @@ def test_reset_returns_to_the_keyframe_and_replaces_the_object(make_sim):
                        atol=2e-3)
 
 
+def test_drop_object_takes_the_object_away_and_reset_puts_it_back(make_sim):
+    sim = make_sim(real_time_factor=0.0)
+    initial = vector_of(sim.wait_for_message(PoseStamped, '/umlm/sim/object_pose').pose.position)
+    answer = sim.call(Trigger, '/umlm/sim/drop_object', Trigger.Request())
+    assert answer.success and 'taken out of the gripper' in answer.message, answer.message
+    dropped = sim.wait_for_message(
+        PoseStamped, '/umlm/sim/object_pose',
+        lambda msg: msg.pose.position.y > initial[1] + 0.9 and msg.pose.position.z < 0.1)
+    assert dropped.pose.position.x == pytest.approx(initial[0], abs=0.05)  # on the ground
+    assert not sim.node.object_outside  # still on the ground plane
+    assert sim.call(Trigger, '/umlm/sim/reset', Trigger.Request()).success
+    reset_at = sim.node.last_reset_ns
+    pose = sim.wait_for_message(PoseStamped, '/umlm/sim/object_pose',
+                                lambda msg: stamp_ns_of(msg.header.stamp) > reset_at)
+    assert np.allclose(vector_of(pose.pose.position), initial, atol=2e-3)
+
+
 def test_contact_wrenches_are_zero_without_contact_and_framed_by_their_phalanx(make_sim):
     sim = make_sim(real_time_factor=0.0)
     for name in WRENCH_NAMES:
@@ -451,7 +469,7 @@ def test_docs_list_every_parameter_topic_and_service_of_the_node():
         assert f'| `{name}` |' in section, name
     names = [value for key, value in vars(hardware_sim).items()
              if key.endswith(('_TOPIC', '_SERVICE'))]
-    assert len(names) == 9
+    assert len(names) == 10
     for name in names:
         shown = name.replace('{name}', '{left,right}_{1,2,3}')
         assert f'| `{shown}` |' in section, name

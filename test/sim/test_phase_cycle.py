@@ -8,7 +8,7 @@ import pytest
 
 from umlm_ros.model import UMLMKinematics, load_parameters
 from umlm_ros.model.phases import CYCLE, Phase, PhaseMachine, PhaseSettings
-from umlm_ros.sim.cycle import run_phase_cycle
+from umlm_ros.sim.cycle import apply_step, measure, run_phase_cycle
 from umlm_ros.sim.scene import UMLMScene
 
 
@@ -81,3 +81,28 @@ def test_no_estimated_grasp_force_keeps_the_slider_from_locking_and_times_out(ki
     assert "GRASP timed out" in cycle.transitions[-1][2]
     assert "estimated grasp force 0.0 N" in cycle.transitions[-1][2]
     assert math.isfinite(cycle.record.time[-1])
+
+
+@pytest.mark.parametrize("object_name", ["sphere", "prism"])
+def test_an_object_taken_out_of_the_gripper_in_hold_is_a_fault_with_the_reason(
+        kinematics, object_name):
+    # The sphere is held with the slider on its stop, the prism with the slider held by it:
+    # either way the fingers close on nothing once it is gone.
+    scene = UMLMScene.from_parameters(object_name=object_name)
+    machine = machine_for(kinematics)
+    cycle = run_phase_cycle(scene, machine, plan_for(scene, kinematics), release=False,
+                            hold_time=0.5)
+    assert machine.phase is Phase.HOLD  # held 0.5 s: nothing moved
+    theta1 = scene.joint_positions()["theta1"]
+    taken_at = scene.time
+    scene.remove_object()
+    while machine.phase is Phase.HOLD and scene.time < taken_at + 2.0:
+        scene.step(20)
+        step = machine.update(measure(scene))
+        apply_step(scene, step)
+    assert machine.phase is Phase.FAULT, cycle.transitions
+    assert machine.reason.startswith("object lost: finger angle"), machine.reason
+    # Detected within settle_time (0.2 s) and a few samples of the fingers closing.
+    assert scene.time - taken_at <= machine.settings.settle_time + 0.1
+    assert scene.vehicle_command == 0.0
+    assert scene.motor_target == pytest.approx(theta1, abs=math.radians(1.0))  # it holds

@@ -79,6 +79,7 @@ MOTOR_COMMAND_TOPIC = "motor_command"
 CMD_VEL_TOPIC = "cmd_vel"
 RESET_SERVICE = "sim/reset"
 PAUSE_SERVICE = "sim/pause"
+DROP_OBJECT_SERVICE = "sim/drop_object"
 
 MOTOR_JOINT = "theta1"
 WORLD_FRAME = "world"
@@ -256,6 +257,8 @@ class HardwareSim(Node):
         # dropped by the default depth of 10 while they do.
         self.create_service(Trigger, RESET_SERVICE, self._on_reset, qos_profile=SERVICE_QOS)
         self.create_service(SetBool, PAUSE_SERVICE, self._on_pause, qos_profile=SERVICE_QOS)
+        self.create_service(Trigger, DROP_OBJECT_SERVICE, self._on_drop_object,
+                            qos_profile=SERVICE_QOS)
         self.add_post_set_parameters_callback(self._on_parameters_set)
 
         self.get_logger().info(
@@ -430,6 +433,19 @@ class HardwareSim(Node):
             return response
         except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
             response.success, response.message = False, f"reset failed: {error!r}"
+            return response
+
+    def _on_drop_object(self, _request: Trigger.Request, response: Trigger.Response) -> object:
+        def drop() -> str:  # on the physics thread, between two blocks
+            x, y, z = self._scene.remove_object()
+            return (f"object {self.config.object_name!r} taken out of the gripper at sim time "
+                    f"{self.runner.sim_time_ns() / 1e9:.4f} s: put at ({x:.3f}, {y:.3f}, "
+                    f"{z:.3f}) m, it falls to the ground there; sim/reset puts it back")
+
+        try:
+            return self._answer(self.runner.post(drop), response)
+        except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
+            response.success, response.message = False, f"drop_object failed: {error!r}"
             return response
 
     def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> object:

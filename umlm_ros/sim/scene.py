@@ -52,6 +52,8 @@ JOINT_STATE_NAMES: Mapping[str, str] = {
     },
 }
 
+REMOVED_OBJECT_OFFSET = 1.0  # m along world y: where remove_object puts the object
+
 
 @dataclass(frozen=True)
 class LoopClosureError:
@@ -133,6 +135,28 @@ class UMLMScene:
         self._target = float(self.data.ctrl[self._motor])
         self._speed = self.peak_speed
         mujoco.mj_forward(self.model, self.data)
+
+    def remove_object(self, offset_y: float = REMOVED_OBJECT_OFFSET) -> np.ndarray:
+        """Take the object out of the gripper, as if it had slipped out or been pulled away.
+
+        The object's free joint is moved ``offset_y`` (m) along world y, clear of the gripper
+        and the pedestal, at rest and with its orientation; it falls to the ground there. For
+        testing what a lost object does to the phase machine (``sim/drop_object``).
+
+        Returns
+        -------
+        numpy.ndarray, m
+            The object's new position in the world frame (before it falls).
+        """
+        if not math.isfinite(offset_y):
+            raise ValueError(f"offset_y = {offset_y!r} m is not finite")
+        joint = self.model.body("object").jntadr[0]
+        qpos = int(self.model.jnt_qposadr[joint])
+        dof = int(self.model.jnt_dofadr[joint])
+        self.data.qpos[qpos + 1] += offset_y
+        self.data.qvel[dof:dof + 6] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+        return self.data.qpos[qpos:qpos + 3].copy()
 
     @property
     def time(self) -> float:
