@@ -298,7 +298,8 @@ def test_a_held_object_stays_in_hold_for_as_long_as_nothing_moves():
     ({"slider_travel": 0.0205 - 0.004}, "object lost: slider travel 16.50 mm moved -4.00 mm "
                                         "from its 20.50 mm in HOLD (tolerance 1 mm)"),
     ({"finger_angles": (*FINGERS[:3], FINGERS[3] + math.radians(44.0), *FINGERS[4:])},
-     "object lost: finger angle 4 of 6 moved +44.0 deg from its HOLD value (tolerance 5.0 deg)"),
+     "object lost: finger angle right_alpha1 moved +44.0 deg from its HOLD value "
+     "(tolerance 5.0 deg)"),
     ({"grasp_force": 0.4}, "object lost: estimated grasp force 0.4 N below 2 N"),
 ])
 def test_a_lost_object_in_hold_faults_with_the_reason(changes, reason):

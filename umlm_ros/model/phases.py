@@ -589,7 +589,9 @@ class PhaseMachine:
             worst = max(range(len(turns)), key=lambda i: abs(turns[i]))
             if self._held("finger moved in HOLD", abs(turns[worst]) > s.hold_finger_tolerance,
                           m.time):
-                signs.append(f"finger angle {worst + 1} of {len(turns)} moved "
+                name = (FINGER_JOINTS[worst] if len(turns) == len(FINGER_JOINTS)
+                        else f"{worst + 1} of {len(turns)}")
+                signs.append(f"finger angle {name} moved "
                              f"{math.degrees(turns[worst]):+.1f} deg from its HOLD value "
                              f"(tolerance {math.degrees(s.hold_finger_tolerance):.1f} deg)")
         if m.grasp_force is None:

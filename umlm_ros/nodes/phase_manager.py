@@ -34,6 +34,8 @@ from std_srvs.srv import Trigger
 from umlm_ros.model import ArmKinematics, UMLMParameters
 from umlm_ros.model.errors import ModelError
 from umlm_ros.model.phases import (
+    FINGER_JOINTS,
+    IN_HAND,
     Measurement,
     Phase,
     PhaseError,
@@ -237,6 +239,17 @@ class PhaseManager(Node):
             return str(error)
         return None
 
+    def _restarted(self) -> bool:
+        """Whether a ``joint_states`` stamp that goes back is a restarted source.
+
+        Its stamps (simulation time for the simulator) begin again after a restart. After a
+        silence that tripped the watchdog, in FAULT (no timeout and no guard runs there, and
+        ``reset_fault`` then starts afresh), the new time is taken; otherwise such a stamp is
+        dropped.
+        """
+        return (self.phase is Phase.FAULT and self._last_joint_states_wall is not None
+                and time.monotonic() - self._last_joint_states_wall > self.watchdog_timeout)
+
     # ------------------------------------------------------------------ subscriptions
     def _on_plan(self, msg: JointState) -> None:
         try:
@@ -288,7 +301,9 @@ class PhaseManager(Node):
 
     def _on_joint_states(self, msg: JointState) -> None:
         try:
-            joints = measured_joints(msg, MEASURED)
+            # The finger angles are optional (HOLD watches them where they are measured).
+            fingers = FINGER_JOINTS if set(FINGER_JOINTS) <= set(msg.name) else ()
+            joints = measured_joints(msg, MEASURED + fingers)
             stamp = stamp_ns_of(msg.header.stamp)
         except CommandError as error:
             self._drop(JOINT_STATES_TOPIC, str(error))
@@ -297,9 +312,14 @@ class PhaseManager(Node):
             self._drop(JOINT_STATES_TOPIC, f"unreadable ({error!r})")
             return
         if self._last_stamp_ns is not None and stamp < self._last_stamp_ns:
-            self._drop(JOINT_STATES_TOPIC, f"stamp {stamp / 1e9:.4f} s goes back from "
-                       f"{self._last_stamp_ns / 1e9:.4f} s")
-            return
+            if not self._restarted():
+                self._drop(JOINT_STATES_TOPIC, f"stamp {stamp / 1e9:.4f} s goes back from "
+                           f"{self._last_stamp_ns / 1e9:.4f} s")
+                return
+            self.get_logger().warning(
+                f"{JOINT_STATES_TOPIC} restarted: stamp {stamp / 1e9:.4f} s after "
+                f"{self._last_stamp_ns / 1e9:.4f} s and a silence that tripped the watchdog "
+                "(a restarted simulator or driver); its time is taken from here on")
         self._last_joint_states_wall = time.monotonic()
         self._last_stamp_ns = stamp
         vehicle_x, vehicle_speed = self._odom if self._odom is not None else (math.nan, 0.0)
@@ -308,6 +328,7 @@ class PhaseManager(Node):
             slider_travel=joints["slider"][0], vehicle_x=vehicle_x,
             theta1_velocity=joints["theta1"][1], slider_velocity=joints["slider"][1],
             vehicle_velocity=vehicle_speed, grasp_force=self._grasp_force(),
+            finger_angles=tuple(joints[name][0] for name in fingers),
         )
         if self.phase is Phase.IDLE and self._plan is not None and self.auto_start:
             self._start()  # a plan that came before the first measurement
@@ -355,10 +376,11 @@ class PhaseManager(Node):
     def _publish_diagnostics(self) -> None:
         phase = self.phase
         estimator = self.estimator_available()
+        grasp_force = None if self._last is None else self._last.grasp_force
         status = DiagnosticStatus(name=f"{self.get_name()}: phase", hardware_id="umlm")
         if phase is Phase.FAULT:
             status.level, status.message = DiagnosticStatus.ERROR, f"FAULT: {self.machine.reason}"
-        elif not estimator and phase in (Phase.GRASP, Phase.LOCKED) or self.machine.degraded:
+        elif not estimator and phase in IN_HAND:
             status.level = DiagnosticStatus.WARN
             status.message = (f"{phase.value}, degraded: no force estimate, kinematic guards "
                               "alone")
@@ -369,6 +391,8 @@ class PhaseManager(Node):
             KeyValue(key="reason", value=self.machine.reason),
             KeyValue(key="topology", value=str(self._topology)),
             KeyValue(key="force_estimate", value="available" if estimator else "absent"),
+            KeyValue(key="grasp_force", value="none" if grasp_force is None else
+                     f"{grasp_force:.2f}"),
             KeyValue(key="joint_states", value="never" if self._last_stamp_ns is None else
                      f"{time.monotonic() - self._last_joint_states_wall:.3f} s ago"),
         ]
