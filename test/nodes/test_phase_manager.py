@@ -110,6 +110,35 @@ def test_a_silent_simulator_trips_the_watchdog(suite):
     assert s.spin_until(lambda: s.node.phase is Phase.FAULT, timeout=5.0)
     assert time.monotonic() - started < 2.0
     assert 'watchdog' in s.node.machine.reason
+    # IDLE would trip it again at once: reset_fault waits for joint_states.
+    reset = s.call(Trigger, '/umlm/reset_fault', Trigger.Request())
+    assert not reset.success and 'start or resume the simulator' in reset.message, reset
+    assert s.call(SetBool, '/umlm/sim/pause', SetBool.Request(data=False)).success
+    heard = s.node._last_stamp_ns
+    assert s.spin_until(lambda: s.node._last_stamp_ns > heard)
+    assert s.call(Trigger, '/umlm/reset_fault', Trigger.Request()).success
+    assert s.node.phase is Phase.IDLE
+
+
+def test_a_restarted_source_of_joint_states_is_taken_in_fault_only(suite):
+    s = suite(manager_values={'watchdog_timeout': 0.3})
+    assert s.spin_until(lambda: s.node._last is not None)
+    assert s.call(SetBool, '/umlm/sim/pause', SetBool.Request(data=True)).success
+    s.spin_for(0.1)
+    last = s.node._last_stamp_ns
+    # Another source with an earlier clock (a restarted simulator): dropped outside FAULT...
+    names = ['theta1', 'theta0', 'slider']
+    restarted = JointState(name=names, position=[1.0, 1.5, 0.0], velocity=[0.0] * 3)
+    restarted.header.stamp.nanosec = 5
+    publisher = s.publish(JointState, '/umlm/joint_states', restarted)
+    assert s.spin_until(lambda: s.node.rejected.get('joint_states', 0) >= 1)
+    assert s.node._last_stamp_ns == last and s.node.phase is Phase.IDLE
+    # ... and taken in FAULT after the watchdog's silence, as the new time.
+    assert s.spin_until(lambda: s.node.phase is Phase.FAULT, timeout=5.0)
+    publisher.publish(restarted)
+    assert s.spin_until(lambda: s.node._last_stamp_ns == 5)
+    assert s.node.machine._last.theta1 == 1.0 and s.node._last.finger_angles == ()
+    assert s.call(Trigger, '/umlm/reset_fault', Trigger.Request()).success
 
 
 def test_bad_input_is_dropped_and_the_node_keeps_going(suite):

@@ -247,8 +247,7 @@ class PhaseManager(Node):
         ``reset_fault`` then starts afresh), the new time is taken; otherwise such a stamp is
         dropped.
         """
-        return (self.phase is Phase.FAULT and self._last_joint_states_wall is not None
-                and time.monotonic() - self._last_joint_states_wall > self.watchdog_timeout)
+        return self.phase is Phase.FAULT and self._silence() > self.watchdog_timeout
 
     # ------------------------------------------------------------------ subscriptions
     def _on_plan(self, msg: JointState) -> None:
@@ -360,14 +359,26 @@ class PhaseManager(Node):
 
     def _on_reset_fault(self, _request: Trigger.Request,
                         response: Trigger.Response) -> object:
+        silent = self._silence()
+        if self.phase is Phase.FAULT and silent > self.watchdog_timeout:
+            # IDLE would trip the watchdog again at once.
+            return self._answer(response, f"no joint_states for {silent:.2f} s (watchdog_timeout "
+                                f"{self.watchdog_timeout:g} s): start or resume the simulator "
+                                "(or driver) first", "")
         refused = self._run(lambda: self.machine.reset_fault(self._last))
         return self._answer(response, refused, "fault reset: IDLE")
 
     # ------------------------------------------------------------------ steady-clock timers
+    def _silence(self) -> float:
+        """Seconds (steady clock) since the last accepted ``joint_states``; 0 before the first."""
+        if self._last_joint_states_wall is None:
+            return 0.0
+        return time.monotonic() - self._last_joint_states_wall
+
     def _check_watchdog(self) -> None:
         if self._last_joint_states_wall is None or self.phase is Phase.FAULT:
             return
-        silent = time.monotonic() - self._last_joint_states_wall
+        silent = self._silence()
         if silent > self.watchdog_timeout:
             self._apply(self.machine.fault(
                 f"watchdog: no joint_states for {silent:.2f} s (watchdog_timeout "
