@@ -106,3 +106,22 @@ def test_an_object_taken_out_of_the_gripper_in_hold_is_a_fault_with_the_reason(
     assert scene.time - taken_at <= machine.settings.settle_time + 0.1
     assert scene.vehicle_command == 0.0
     assert scene.motor_target == pytest.approx(theta1, abs=math.radians(1.0))  # it holds
+
+
+def test_a_grip_opened_behind_the_machines_back_in_hold_is_a_fault_with_the_reason(kinematics):
+    # A raw motor command from elsewhere raises theta1 in HOLD: the slider runs back (the grip
+    # opens, as in RELEASE) and the object falls.
+    scene = UMLMScene.from_parameters(object_name="sphere")
+    machine = machine_for(kinematics)
+    run_phase_cycle(scene, machine, plan_for(scene, kinematics), release=False, hold_time=0.5)
+    assert machine.phase is Phase.HOLD
+    opened_at = scene.time
+    scene.command_motor(position=scene.joint_positions()["theta1"] + math.radians(30.0),
+                        velocity=0.3)
+    while machine.phase is Phase.HOLD and scene.time < opened_at + 3.0:
+        scene.step(20)
+        apply_step(scene, machine.update(measure(scene)))
+    assert machine.phase is Phase.FAULT
+    # The slider's 1 mm first (7 mm by then), 0.29 s after the command.
+    assert machine.reason.startswith("object lost: slider travel"), machine.reason
+    assert scene.time - opened_at < 0.5
