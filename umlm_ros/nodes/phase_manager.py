@@ -11,6 +11,8 @@ simulator), so its guards and timeouts are the same whether or not the node uses
 ``use_sim_time``. The watchdog alone runs on the steady clock: a dead simulator stops
 ``/clock`` as well, so simulation time cannot time it out. A paused simulator is silent too:
 after ``watchdog_timeout`` of pause the machine goes to FAULT (resume, then ``reset_fault``).
+A restarted simulator begins its stamps again: in FAULT after such a silence the node takes
+them as the new time (elsewhere a stamp that goes back is dropped).
 """
 
 from __future__ import annotations
