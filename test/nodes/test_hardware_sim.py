@@ -273,7 +273,9 @@ def test_check_motor_command_clamps_to_the_motor_and_refuses_what_makes_no_sense
 
 
 def test_cmd_vel_drives_the_vehicle_and_bad_speeds_are_refused(make_sim):
-    sim = make_sim(real_time_factor=0.0)
+    # Flat out, the default cmd_vel_timeout (0.5 s of sim time) is a fraction of a wall
+    # second: the one command here must hold until the checks have seen it.
+    sim = make_sim(real_time_factor=0.0, cmd_vel_timeout=10.0)
     start = sim.wait_for_message(Odometry, '/umlm/odom')
     assert (start.header.frame_id, start.child_frame_id) == ('odom', 'base_link')
     publisher = sim.publish(Twist, '/umlm/cmd_vel', Twist())
@@ -302,6 +304,54 @@ def test_cmd_vel_drives_the_vehicle_and_bad_speeds_are_refused(make_sim):
     too_fast.linear.x = -50.0
     publisher.publish(too_fast)
     assert sim.spin_until(lambda: sim.node.vehicle_command == -sim.node.limits.vehicle_speed)
+
+
+def vehicle_speeds(messages):
+    """(stamp ns, vehicle_x speed m/s) of each joint_states message."""
+    out = []
+    for msg in messages:
+        index = list(msg.name).index('vehicle_x')
+        out.append((stamp_ns_of(msg.header.stamp), msg.velocity[index]))
+    return out
+
+
+def test_without_cmd_vel_for_cmd_vel_timeout_the_vehicle_stops_and_the_motor_holds(make_sim):
+    sim = make_sim(real_time_factor=2.0, cmd_vel_timeout=0.3)
+    states = sim.listen(JointState, '/umlm/joint_states')
+    sim.publish(JointState, '/umlm/motor_command',
+                motor_command_message(MotorCommand(position=math.radians(90.0), velocity=1.0)))
+    forward = Twist()
+    forward.linear.x = 0.3
+    sim.publish(Twist, '/umlm/cmd_vel', forward)  # once: then the link is "lost"
+    assert sim.spin_until(lambda: sim.node.vehicle_timeouts)
+    stopped_at, = sim.node.vehicle_timeouts
+    assert sim.spin_until(lambda: states and stamp_ns_of(states[-1].header.stamp)
+                          >= stopped_at + 300_000_000)
+    speeds = vehicle_speeds(states)
+    # The drive follows its command with a time constant of about 22 ms (vehicle_kv): the
+    # first state at 0.1 m/s comes within one publish period (10 ms) of the command.
+    moving = [stamp for stamp, speed in speeds if speed > 0.1]
+    assert moving, speeds
+    assert 0.29 - 1e-9 <= (stopped_at - moving[0]) / 1e9 <= 0.3 + 1e-9
+    # The speed then decays with the same time constant: below 2 mm/s 0.15 s later.
+    after = [speed for stamp, speed in speeds if stamp >= stopped_at + 150_000_000]
+    assert after and max(abs(speed) for speed in after) < 2e-3
+    assert sim.node.vehicle_command == 0.0
+    assert sim.node.motor_target == pytest.approx(math.radians(90.0))  # the motor holds
+
+
+def test_cmd_vel_at_20_hz_keeps_the_vehicle_moving_past_the_timeout(make_sim):
+    sim = make_sim(real_time_factor=1.0, cmd_vel_timeout=0.5)
+    forward = Twist()
+    forward.linear.x = 0.1
+    publisher = sim.publish(Twist, '/umlm/cmd_vel', forward)
+    deadline = time.monotonic() + 1.5  # three timeouts
+    while time.monotonic() < deadline:
+        publisher.publish(forward)
+        sim.spin_for(0.05)
+    assert sim.node.vehicle_timeouts == []
+    assert sim.node.vehicle_command == pytest.approx(0.1)
+    assert sim.spin_until(lambda: sim.node.vehicle_timeouts)  # and once they stop, it stops
 
 
 def test_pause_stops_the_clock_and_resume_restarts_it(make_sim):
@@ -383,6 +433,7 @@ def test_namespace_remap_moves_every_relative_name_but_not_clock(make_sim):
         ({'publish_rate': 0.0}, 'publish_rate', '[1, 1000] Hz'),
         ({'publish_rate': 1000.0, 'timestep': 0.002}, 'publish_rate', '[1, 500] Hz'),
         ({'seed': -3}, 'seed', '[0, 2147483647]'),
+        ({'cmd_vel_timeout': 0.0}, 'cmd_vel_timeout', '[0.01, 10] s'),
         ({'support_height': -0.1}, 'support_height', '[0, 1] m'),
         ({'object': 'cube'}, 'object', 'sphere, cylinder, prism, irregular'),
         ({'object_position': [0.5, 0.0]}, 'object_position', '3 values'),
@@ -406,7 +457,8 @@ def test_defaults_are_the_contract(ros_context):
     try:
         assert node.get_fully_qualified_name() == '/umlm/hardware_sim'
         expected = {'object': 'sphere', 'gripper_group': 'B', 'real_time_factor': 1.0,
-                    'publish_rate': 100.0, 'seed': 0, 'timestep': 0.0005}
+                    'publish_rate': 100.0, 'seed': 0, 'timestep': 0.0005,
+                    'cmd_vel_timeout': 0.5}
         for name, value in expected.items():
             assert node.get_parameter(name).value == value, name
         assert node.get_parameter('arm.l7').value == pytest.approx(0.2)
@@ -418,6 +470,10 @@ def test_defaults_are_the_contract(ros_context):
         assert descriptor.read_only and '(s)' in descriptor.description
         assert descriptor.floating_point_range[0].to_value == pytest.approx(0.002)
         assert not node.describe_parameter('real_time_factor').read_only
+        timeout = node.describe_parameter('cmd_vel_timeout')
+        assert timeout.read_only and '(s)' in timeout.description
+        assert timeout.floating_point_range[0].from_value == pytest.approx(0.01)
+        assert node.runner.cmd_vel_timeout == 0.5
     finally:
         node.destroy_node()
 

@@ -194,9 +194,68 @@ def test_a_failure_in_the_state_callback_ends_the_thread_and_is_reported(scene_f
         ({"steps_per_state": 0}, "steps_per_state = 0"),
         ({"real_time_factor": -1.0}, "real_time_factor = -1.0"),
         ({"real_time_factor": math.nan}, "real_time_factor = nan"),
+        ({"cmd_vel_timeout": 0.0}, "cmd_vel_timeout = 0.0"),
+        ({"cmd_vel_timeout": math.inf}, "cmd_vel_timeout = inf"),
     ],
 )
 def test_bad_arguments_are_refused_by_name(scene_factory, kwargs, message):
     arguments = {"steps_per_state": 10, "real_time_factor": 0.0} | kwargs
     with pytest.raises(ValueError, match=message):
         SimulationRunner(scene_factory(), **arguments)
+
+
+def test_a_moving_vehicle_stops_on_its_own_after_cmd_vel_timeout_of_sim_time(run):
+    runner, recorder = run(steps_per_state=20, cmd_vel_timeout=0.3)
+    assert runner.set_paused(True).wait(WAIT_S)  # the commands land at a known sim time
+    assert runner.command_vehicle(0.2).wait(WAIT_S)
+    assert runner.command_motor(MotorCommand(position=2.0)).wait(WAIT_S)
+    commanded_at = runner.sim_time_ns()
+    assert runner.set_paused(False).wait(WAIT_S)
+    assert recorder.wait_for(lambda r: runner.vehicle_timeouts)
+    stopped_at, = runner.vehicle_timeouts
+    # On the deadline to one time step, not at the end of a 10 ms block.
+    assert stopped_at - commanded_at == pytest.approx(3e8, abs=runner.scene.timestep * 1e9)
+    assert runner.vehicle_command == 0.0
+    assert runner.motor_target == 2.0  # the motor holds its last target
+    kind, text = next(item for item in recorder.messages if item[0] == 'cmd_vel_timeout')
+    assert 'no vehicle command for 0.3 s of simulation time' in text and '0.200 m/s' in text
+    assert recorder.wait_for(lambda r: runner.sim_time_ns() >= stopped_at + 3e8)
+    speed = runner.post(lambda: repr(runner.scene.joint_velocities()['vehicle_x']))
+    assert speed.wait(WAIT_S) and float(speed.message) == pytest.approx(0.0, abs=1e-3)
+    assert len(runner.vehicle_timeouts) == 1  # a stopped vehicle has nothing to time out
+
+
+def test_commands_in_time_keep_the_vehicle_moving_and_a_stop_needs_no_timeout(run):
+    runner, recorder = run(steps_per_state=20, cmd_vel_timeout=0.3)
+    for _ in range(6):  # every 0.1 s of sim time for 0.6 s: twice the timeout
+        start = runner.sim_time_ns()
+        assert runner.command_vehicle(0.2).wait(WAIT_S)
+        assert recorder.wait_for(lambda r, start=start: runner.sim_time_ns() >= start + 1e8)
+    assert runner.vehicle_timeouts == [] and runner.vehicle_command == pytest.approx(0.2)
+    assert runner.command_vehicle(0.0).wait(WAIT_S)
+    later = runner.sim_time_ns()
+    assert recorder.wait_for(lambda r: runner.sim_time_ns() >= later + 6e8)
+    assert runner.vehicle_timeouts == [] and runner.vehicle_command == 0.0
+    assert not any(kind == 'cmd_vel_timeout' for kind, _ in recorder.messages)
+
+
+def test_the_command_timeout_runs_on_simulation_time_so_a_pause_does_not_stop_the_vehicle(run):
+    runner, recorder = run(steps_per_state=20, cmd_vel_timeout=0.3)
+    assert runner.set_paused(True).wait(WAIT_S)
+    assert runner.command_vehicle(0.2).wait(WAIT_S)
+    time.sleep(0.5)  # wall time: beyond the timeout
+    assert runner.vehicle_timeouts == [] and runner.vehicle_command == pytest.approx(0.2)
+    resumed_at = runner.sim_time_ns()
+    assert runner.set_paused(False).wait(WAIT_S)
+    assert recorder.wait_for(lambda r: runner.vehicle_timeouts)
+    assert runner.vehicle_timeouts[0] - resumed_at == pytest.approx(3e8, abs=1e6)
+
+
+def test_a_reset_clears_the_command_timeout(run):
+    runner, recorder = run(steps_per_state=20, cmd_vel_timeout=0.3)
+    assert runner.command_vehicle(0.2).wait(WAIT_S)
+    assert runner.reset().wait(WAIT_S)
+    assert runner.vehicle_command == 0.0
+    reset_at = runner.sim_time_ns()
+    assert recorder.wait_for(lambda r: runner.sim_time_ns() >= reset_at + 6e8)
+    assert runner.vehicle_timeouts == []

@@ -63,7 +63,7 @@ from umlm_ros.nodes.throttle import WarningThrottle
 from umlm_ros.sim.mjcf import SceneOptions
 from umlm_ros.sim.objects import OBJECT_NAMES
 from umlm_ros.sim.readout import PHALANX_BODIES, SceneReadout
-from umlm_ros.sim.runner import Request, SimulationRunner, Throughput
+from umlm_ros.sim.runner import CMD_VEL_TIMEOUT_S, Request, SimulationRunner, Throughput
 from umlm_ros.sim.scene import UMLMScene
 
 NODE_NAME = "hardware_sim"
@@ -134,6 +134,12 @@ PARAMETERS: dict[str, NodeParameter] = {
             "seed", 0, "seed of the simulation's randomness (the irregular object's shape)",
             low=0, high=SEED_MAX, integer=True,
         ),
+        NodeParameter(
+            "cmd_vel_timeout", CMD_VEL_TIMEOUT_S,
+            "a moving vehicle stops (speed 0, with a warning) when no cmd_vel came for this "
+            "long, in simulation time: a lost link or a dead controller cannot leave it "
+            "driving; the motor holds its last target", unit="s", low=0.01, high=10.0,
+        ),
     )
 }
 
@@ -154,6 +160,7 @@ class HardwareSimConfig:
     real_time_factor: float = 1.0
     publish_rate: float = 100.0
     seed: int = 0
+    cmd_vel_timeout: float = CMD_VEL_TIMEOUT_S
 
     def __post_init__(self) -> None:
         if self.object_name not in OBJECT_NAMES:
@@ -243,9 +250,10 @@ class HardwareSim(Node):
             steps_per_state=self.config.steps_per_publish,
             real_time_factor=self.config.real_time_factor,
             on_state=self._publish_state,
-            warn=self._warn,
+            warn=self._runner_warning,
             error=self._runner_error,
             on_failure=self._on_failure,
+            cmd_vel_timeout=self.config.cmd_vel_timeout,
         )
         self.limits = self.runner.limits
 
@@ -262,7 +270,8 @@ class HardwareSim(Node):
             f"simulating object {self.config.object_name!r}, gripper group "
             f"{self.config.gripper_group!r}, timestep {self.config.timestep:g} s, "
             f"real_time_factor {self.config.real_time_factor:g}, publishing at "
-            f"{effective:g} Hz of sim time"
+            f"{effective:g} Hz of sim time; the vehicle stops after "
+            f"{self.config.cmd_vel_timeout:g} s of sim time without cmd_vel"
         )
         if autostart:
             self.start()
@@ -283,6 +292,7 @@ class HardwareSim(Node):
             real_time_factor=declare(self, PARAMETERS["real_time_factor"]),
             publish_rate=declare(self, PARAMETERS["publish_rate"]),
             seed=declare(self, PARAMETERS["seed"]),
+            cmd_vel_timeout=declare(self, PARAMETERS["cmd_vel_timeout"]),
         )
 
     @staticmethod
@@ -336,6 +346,11 @@ class HardwareSim(Node):
         return self.runner.vehicle_command
 
     @property
+    def vehicle_timeouts(self) -> list[int]:
+        """Simulation times (ns) at which the cmd_vel timeout stopped the vehicle."""
+        return list(self.runner.vehicle_timeouts)
+
+    @property
     def paused(self) -> bool:
         """Whether the physics is paused."""
         return self.runner.paused
@@ -354,6 +369,12 @@ class HardwareSim(Node):
         return self.runner.throughput()
 
     # ------------------------------------------------------------------ executor callbacks
+
+    def _runner_warning(self, kind: str, text: str) -> None:
+        if kind == "cmd_vel_timeout":  # one event a stop: never throttled
+            self.get_logger().warning(f"{CMD_VEL_TOPIC} timeout: {text}")
+        else:
+            self._warn(kind, text)
 
     def _runner_error(self, kind: str, text: str) -> None:
         if kind == "diverged":

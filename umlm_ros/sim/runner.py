@@ -33,6 +33,16 @@ Time
 :meth:`~SimulationRunner.sim_time_ns` keeps running across :meth:`~SimulationRunner.reset`
 (the physics restarts from its keyframe, the clock never jumps back), so consumers of the
 simulation time need no reset handling.
+
+Command timeout
+---------------
+A vehicle commanded to move stops on its own when no vehicle command has come for
+``cmd_vel_timeout`` of simulation time (as ros2_controllers' diff drive does with its
+``cmd_vel_timeout``): whoever drives it may have died, or the link to it. The commanded speed
+goes to 0 with a warning (``warn("cmd_vel_timeout", ...)``); the motor keeps its last target.
+The block before the deadline is cut short so that the stop lands on the deadline, to one time
+step, whatever ``max_block_s`` is. Simulation time, not wall time: a paused or slow simulation
+does not time out, and the test is deterministic.
 """
 
 from __future__ import annotations
@@ -52,6 +62,7 @@ from umlm_ros.sim.scene import UMLMScene
 MAX_BLOCK_S = 0.01  # longest stretch of sim time stepped between two looks at the queue, s
 MAX_LAG_S = 0.5  # behind real time by more than this: warn and re-anchor the pacing, s
 MAX_WAIT_S = 0.1  # longest single wait of the physics thread, s
+CMD_VEL_TIMEOUT_S = 0.5  # a moving vehicle stops after this long without a command, sim s
 
 
 def seconds_to_ns(seconds: float) -> int:
@@ -116,6 +127,8 @@ class SimulationRunner:
         the scene that is not a divergence); the thread then ends.
     max_block_s : float
         Longest stretch of simulation time stepped between two looks at the queue, s.
+    cmd_vel_timeout : float, s
+        A moving vehicle stops when no vehicle command came for this long (simulation time).
     """
 
     def __init__(
@@ -129,11 +142,14 @@ class SimulationRunner:
         error: Callable[[str, str], None] = _ignore,
         on_failure: Callable[[BaseException], None] | None = None,
         max_block_s: float = MAX_BLOCK_S,
+        cmd_vel_timeout: float = CMD_VEL_TIMEOUT_S,
     ) -> None:
         if int(steps_per_state) != steps_per_state or steps_per_state < 1:
             raise ValueError(f"steps_per_state = {steps_per_state!r} must be an int >= 1")
         if not (math.isfinite(real_time_factor) and real_time_factor >= 0.0):
             raise ValueError(f"real_time_factor = {real_time_factor!r} must be >= 0")
+        if not (math.isfinite(cmd_vel_timeout) and cmd_vel_timeout > 0.0):
+            raise ValueError(f"cmd_vel_timeout = {cmd_vel_timeout!r} must be > 0 s")
         self.scene = scene
         low, high = scene.motor_range
         self.limits = MotorLimits(low, high, scene.peak_torque, scene.peak_speed,
@@ -147,10 +163,15 @@ class SimulationRunner:
                                        round(max_block_s / scene.timestep)))
         self._steps_left = self._steps_per_state
         self._real_time_factor = float(real_time_factor)
+        self.cmd_vel_timeout = float(cmd_vel_timeout)
+        self._timestep_ns = scene.timestep * 1e9
         self.failure: BaseException | None = None
+        # Simulation times (ns) of the command timeouts that stopped the vehicle, in order.
+        self.vehicle_timeouts: list[int] = []
 
         # Physics-thread state (touched by that thread only once it runs).
         self._time_offset_ns = 0
+        self._vehicle_deadline_ns: int | None = None  # a moving vehicle stops then, sim ns
         self._paused = False
         self._anchor: tuple[float, int, float] | None = None
         self._stepped = 0
@@ -240,8 +261,12 @@ class SimulationRunner:
             position=command.position, velocity=command.velocity, effort=command.effort))
 
     def command_vehicle(self, speed: float) -> Request:
-        """Queue a vehicle speed, m/s (already checked with :func:`check_vehicle_speed`)."""
-        return self.post(lambda: self.scene.command_vehicle(speed))
+        """Queue a vehicle speed, m/s (already checked with :func:`check_vehicle_speed`).
+
+        A speed other than 0 holds for ``cmd_vel_timeout`` of simulation time from when it
+        is applied; without a newer command the vehicle then stops.
+        """
+        return self.post(lambda: self._command_vehicle(speed))
 
     def reset(self) -> Request:
         """Queue a reset to the initial keyframe (the clock keeps running)."""
@@ -252,8 +277,34 @@ class SimulationRunner:
         return self.post(lambda: self._set_paused(pause))
 
     # ------------------------------------------------------------------ physics thread
+    def _command_vehicle(self, speed: float) -> None:
+        self.scene.command_vehicle(speed)
+        moving = self.scene.vehicle_command != 0.0
+        self._vehicle_deadline_ns = (
+            self.sim_time_ns() + seconds_to_ns(self.cmd_vel_timeout) if moving else None)
+
+    def _check_vehicle_deadline(self) -> int | None:
+        """Stop the vehicle if its command timed out; return the steps left until it would."""
+        deadline = self._vehicle_deadline_ns
+        if deadline is None:
+            return None
+        now = self.sim_time_ns()
+        if now < deadline:
+            # Whole steps to the deadline (a hair under a step of float noise rounds down).
+            return max(1, math.ceil((deadline - now) / self._timestep_ns - 1e-6))
+        speed = self.scene.vehicle_command
+        self.scene.command_vehicle(0.0)
+        self._vehicle_deadline_ns = None
+        self.vehicle_timeouts.append(now)
+        self._warn("cmd_vel_timeout",
+                   f"no vehicle command for {self.cmd_vel_timeout:g} s of simulation time: "
+                   f"the vehicle stops (it was commanded {speed:.3f} m/s) at sim time "
+                   f"{now / 1e9:.4f} s; the motor holds its target")
+        return None
+
     def _reset(self) -> str:
         self._time_offset_ns = self.sim_time_ns()
+        self._vehicle_deadline_ns = None  # the keyframe's vehicle command is 0
         self.scene.reset()
         self._steps_left = self._steps_per_state
         return f"reset to the initial keyframe at sim time {self.sim_time_ns() / 1e9:.4f} s"
@@ -325,6 +376,9 @@ class SimulationRunner:
 
     def _step_block(self) -> None:
         count = min(self._block_steps, self._steps_left)
+        to_deadline = self._check_vehicle_deadline()
+        if to_deadline is not None:
+            count = min(count, to_deadline)
         started = time.perf_counter()
         try:
             self.scene.step(count)
