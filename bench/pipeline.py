@@ -34,6 +34,17 @@ figures (issue 8). Four parts:
    counts the simulator's "real_time_factor ... is not reached" warnings (sustained: loaded,
    none, and sim/wall within 2 % of the factor).
 
+5. Two hosts: ``joint_states`` across a network link beside one host, in the same run. Two
+   network namespaces joined by a veth pair stand for the vehicle's and the control computer
+   (as ``test/nodes/test_two_hosts.py``; needs root, else the part says why it is skipped). A
+   sender on the vehicle host publishes a message of ``hardware_sim``'s shape (12 joints, its
+   QoS), stamped with the wall time just before it goes out, at 100 Hz for ``--duration`` s
+   and 1 kHz for ``--fast-duration`` s; two receivers take every message at once, one on the
+   same host and one on the other side of the link (``SUBNET`` discovery), and note its DDS
+   reception time. One clock (one machine), so the latency is one way. Fast DDS picks its
+   transports itself, as in the suite (UDP, and shared memory where it finds the peer on its
+   own host: not across the namespaces, where taking the link down stops every message).
+
 In the cycles this process also listens to ``joint_states`` and ``estimated_wrench/right_3``
 (raw, only their stamps read) and counts the samples the estimator left unanswered between its
 first and last answer. Every child process runs in a random ``ROS_DOMAIN_ID`` on this host only
@@ -45,10 +56,12 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
+import json
 import math
 import os
 import random
 import re
+import shutil
 import signal
 import struct
 import subprocess
@@ -710,6 +723,218 @@ def cycle_run(layout: str, real_time_factor: float, hold_time: float,
     return result
 
 
+# ---------------------------------------------------------------------- part 5: two hosts
+LINK_SUBNET = "10.232.0"  # inside the bench's own namespaces: no clash with a real network
+
+
+def _link_message():  # -> JointState of hardware_sim's shape
+    from umlm_ros.nodes.conversions import joint_state_message
+    from umlm_ros.sim.readout import SceneReadout
+
+    names = SceneReadout.names
+    values = np.linspace(0.1, 1.2, len(names))
+    return joint_state_message(0, names, values, values, values)
+
+
+def link_send_main(rates: Sequence[float], durations: Sequence[float], warm_up_s: float,
+                   subscribers: int) -> int:
+    """Publish ``joint_states`` at each rate for its duration; print the stamps sent (JSON).
+
+    Each message's stamp is the wall time (ns) just before it is published, so it names the
+    message and tells a receiver on this machine its one-way latency. The warm-up's messages
+    are not listed.
+    """
+    import rclpy
+    from sensor_msgs.msg import JointState
+
+    from umlm_ros.nodes.conversions import time_message
+
+    rclpy.init()
+    node = rclpy.create_node("link_sender", namespace=NAMESPACE)
+    publisher = node.create_publisher(JointState, "joint_states", _reliable())
+    deadline = time.monotonic() + START_TIMEOUT_S
+    while publisher.get_subscription_count() < subscribers:
+        if time.monotonic() > deadline:
+            print(json.dumps({"error": f"fewer than {subscribers} receivers after "
+                                       f"{START_TIMEOUT_S:g} s"}), flush=True)
+            return 1
+        time.sleep(0.05)
+    msg = _link_message()
+    segments = []
+    for rate, duration in zip(rates, durations, strict=True):
+        period = 1.0 / rate
+        for seconds, record in ((warm_up_s, False), (duration, True)):
+            stamps: list[int] = []
+            started = time.perf_counter()
+            due = started
+            while due < started + seconds:
+                delay = due - time.perf_counter()
+                if delay > 0:
+                    time.sleep(delay)
+                stamp = time.time_ns()
+                time_message(stamp, msg.header.stamp)
+                publisher.publish(msg)
+                stamps.append(stamp)
+                due = max(due + period, time.perf_counter() - period)  # no catch-up burst
+            if record:
+                segments.append({"rate": rate, "wall_s": time.perf_counter() - started,
+                                 "stamps": stamps})
+        time.sleep(DRAIN_S)
+    print(json.dumps({"segments": segments}), flush=True)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+def link_receive_main() -> int:
+    """Note the DDS reception time of every ``joint_states`` until stdin closes; print them."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+
+    from umlm_ros.nodes.conversions import stamp_ns_of
+
+    rclpy.init()
+    node = rclpy.create_node("link_receiver", namespace=NAMESPACE)
+    received: dict[int, int] = {}
+
+    def on_message(msg: JointState, info: dict) -> None:
+        received.setdefault(stamp_ns_of(msg.header.stamp),
+                            info.get("received_timestamp") or time.time_ns())
+
+    node.create_subscription(JointState, "joint_states", on_message, _reliable(LISTEN_DEPTH))
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    done = threading.Event()
+
+    def wait_for_eof() -> None:
+        sys.stdin.read()
+        done.set()
+
+    threading.Thread(target=wait_for_eof, daemon=True).start()
+    while not done.is_set():
+        executor.spin_once(timeout_sec=0.05)
+    print(json.dumps({"received": list(received.items())}), flush=True)
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+class BenchHosts:
+    """Two network namespaces joined by a veth pair, deleted on the way out."""
+
+    def __init__(self) -> None:
+        tag = f"{os.getpid() % 100000}"
+        self.names = (f"umlmb{tag}v", f"umlmb{tag}c")
+        self.devices = (f"ubv{tag}", f"ubc{tag}")
+        self.addresses = (f"{LINK_SUBNET}.1", f"{LINK_SUBNET}.2")
+        self.made: list[str] = []
+
+    @staticmethod
+    def _ip(*args: str) -> None:
+        result = subprocess.run(["ip", *args], capture_output=True, text=True, timeout=30)
+        if result.returncode != 0:
+            raise OSError(f"ip {' '.join(args)}: {result.stderr.strip()}")
+
+    def __enter__(self) -> BenchHosts:
+        if os.geteuid() != 0:
+            raise OSError("network namespaces need root (ip netns add)")
+        if shutil.which("ip") is None:
+            raise OSError("the ip tool (iproute2) is not installed")
+        try:
+            for name in self.names:
+                self._ip("netns", "add", name)
+                self.made.append(name)
+            self._ip("link", "add", self.devices[0], "netns", self.names[0], "type", "veth",
+                     "peer", "name", self.devices[1], "netns", self.names[1])
+            for name, device, address in zip(self.names, self.devices, self.addresses,
+                                             strict=True):
+                self._ip("-n", name, "addr", "add", f"{address}/24", "dev", device)
+                self._ip("-n", name, "link", "set", "lo", "up")
+                self._ip("-n", name, "link", "set", device, "up")
+        except BaseException:
+            self.__exit__()
+            raise
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        for name in self.made:
+            subprocess.run(["ip", "netns", "delete", name], capture_output=True, timeout=30)
+        self.made.clear()
+
+    def command(self, host: int, args: Sequence[str]) -> list[str]:
+        """``args`` run on host 0 (the vehicle) or 1 (the control computer)."""
+        return ["ip", "netns", "exec", self.names[host], *args]
+
+
+def two_host_runs(options: argparse.Namespace) -> list[StreamResult] | str:
+    """joint_states on one host and across the veth link, one stream to both; or why not."""
+    rates = [SIM_RATE_HZ, FAST_RATE_HZ]
+    durations = [options.duration, options.fast_duration]
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET")
+    env.pop("ROS_STATIC_PEERS", None)
+    me = [sys.executable, str(Path(__file__).resolve())]
+    try:
+        hosts = BenchHosts().__enter__()
+    except OSError as error:
+        return f"skipped: {error}"
+    receivers: dict[str, subprocess.Popen] = {}
+    try:
+        for where, host in (("one host", 0), ("two hosts", 1)):
+            receivers[where] = subprocess.Popen(
+                hosts.command(host, [*me, "--link-receive"]), stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE, text=True, env=env)
+        sender = subprocess.run(
+            hosts.command(0, [*me, "--link-send", "--link-subscribers", "2",
+                              "--warm-up", str(options.warm_up),
+                              "--link-durations", *map(str, durations)]),
+            capture_output=True, text=True, env=env,
+            timeout=START_TIMEOUT_S + sum(durations) + 2 * options.warm_up + 30)
+        sent = json.loads(sender.stdout.strip().splitlines()[-1]) if sender.stdout else {}
+        outputs = {where: process.communicate(timeout=30)[0]
+                   for where, process in receivers.items()}
+    except (subprocess.TimeoutExpired, json.JSONDecodeError) as error:
+        return f"failed: {error!r}"
+    finally:
+        for process in receivers.values():
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+        hosts.__exit__()
+    if "segments" not in sent:
+        return f"failed: the sender said {sent or sender.stderr.strip()[-300:]!r}"
+    results = []
+    for segment, rate in zip(sent["segments"], rates, strict=True):
+        for where, output in outputs.items():
+            received = dict(json.loads(output.strip().splitlines()[-1])["received"])
+            stamps = segment["stamps"]
+            latencies = np.array([received[s] - s for s in stamps if s in received],
+                                 dtype=np.int64)
+            gap = longest = 0
+            for stamp in stamps:
+                gap = 0 if stamp in received else gap + 1
+                longest = max(longest, gap)
+            results.append(StreamResult(f"joint_states, {where}", rate, len(stamps),
+                                        int(latencies.size), segment["wall_s"], latencies,
+                                        longest))
+    return results
+
+
+def _print_two_hosts(results: list[StreamResult] | str) -> None:
+    print("Two hosts: joint_states (hardware_sim's shape and QoS) from the vehicle's host to a "
+          "receiver on the same host and one across the veth link, one stream to both")
+    if isinstance(results, str):
+        print(f"  {results}")
+        return
+    print(f"{'path':26s} {'rate Hz':>8s} {'sent/s':>7s} {'sent':>7s} {'received':>9s} "
+          f"{'dropped':>8s} {'in a row':>9s} {'median us':>10s} {'p99 us':>8s}")
+    for r in results:
+        print(f"{r.name:26s} {r.rate_hz:8.0f} {r.send_rate_hz:7.0f} {r.sent:7d} "
+              f"{r.received:9d} {r.dropped:8d} {r.longest_gap:9d} {r.percentile_us(50):10.0f} "
+              f"{r.percentile_us(99):8.0f}")
+
+
 # ---------------------------------------------------------------------- output
 def _print_streams(results: list[StreamResult]) -> None:
     print("Estimator latency and drops: joint_states published here -> output received here, "
@@ -793,7 +1018,13 @@ def _options(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--quick", action="store_true",
                         help="a few seconds each: streams 3, 2 and 2 s, warm-up 0.5 s, "
                              "hold 0.5 s (options given still count)")
+    parser.add_argument("--no-two-hosts", action="store_true",
+                        help="leave out part 5 (joint_states across a veth link; needs root)")
     parser.add_argument("--relay-node", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--link-send", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--link-receive", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--link-subscribers", type=int, default=2, help=argparse.SUPPRESS)
+    parser.add_argument("--link-durations", type=float, nargs=2, help=argparse.SUPPRESS)
     options = parser.parse_args(argv)
     for name, value in (QUICK if options.quick else DEFAULTS).items():
         if getattr(options, name) is None:
@@ -806,6 +1037,11 @@ def main(argv: Sequence[str] | None = None) -> None:
     options = _options(argv)
     if options.relay_node:
         sys.exit(relay_main())
+    if options.link_send:
+        sys.exit(link_send_main([SIM_RATE_HZ, FAST_RATE_HZ], options.link_durations,
+                                options.warm_up, options.link_subscribers))
+    if options.link_receive:
+        sys.exit(link_receive_main())
     # A DDS domain of our own on this host only, whatever the shell says: the bench must not
     # talk to a running system. The children inherit it.
     os.environ["ROS_DOMAIN_ID"] = str(random.SystemRandom().randint(1, 101))
@@ -824,6 +1060,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     print(f"the estimator's callbacks called directly (target_pose + joint_states, no DDS): "
           f"median {np.median(cost):.0f} us, p99 {np.percentile(cost, 99):.0f} us per sample "
           f"({1e6 / np.median(cost):.0f} samples/s on one core)")
+    if not options.no_two_hosts:
+        print()
+        _print_two_hosts(two_host_runs(options))
 
     print()
     print("Loading cycles of the sphere, group B, the driver (loading_cycle's) in this "

@@ -1,5 +1,6 @@
 """The benchmarks still run (tiny sizes, no timing assertions: figures belong in bench/)."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -99,6 +100,18 @@ def test_pipeline_bench_prints_every_part_with_its_baseline():
         assert received > 0  # the node under test answered
         assert sent == received + dropped
     assert any(line.startswith("added median latency, estimator - relay") for line in lines)
+    # Part 5: the two-host rows beside one host, or why they were left out (not root).
+    two = next(i for i, line in enumerate(lines) if line.startswith("Two hosts: joint_states"))
+    if lines[two + 1].startswith("  skipped:"):
+        assert os.geteuid() != 0, lines[two + 1]
+    else:
+        assert lines[two + 1].startswith("path ") and "p99 us" in lines[two + 1]
+        rows = [line.split("  ")[0] for line in lines[two + 2:two + 6]]
+        assert rows == ["joint_states, one host", "joint_states, two hosts"] * 2, rows
+        for line in lines[two + 2:two + 6]:
+            sent, received, dropped = (int(cell) for cell in line.split(",", 1)[1].split()[
+                4:7])
+            assert received > 0 and sent == received + dropped, line
     assert any(line.startswith("drops at 100 Hz over") for line in lines)
     assert any(line.startswith("drops at 1000 Hz over") for line in lines)
     assert any(line.startswith("the estimator's callbacks called directly") for line in lines)
