@@ -10,7 +10,10 @@ data across them (taking the link down stops every message; checked by the link 
 Discovery both ways Jazzy offers: ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` (multicast over
 the link; the veth pair passes 239.255.0.1 with no route), and ``LOCALHOST`` with
 ``ROS_STATIC_PEERS`` set to the other host (unicast only: with ``LOCALHOST`` alone the hosts
-do not find each other; ``OFF`` would ignore the static peers, as the ROS docs say).
+do not find each other; ``OFF`` would ignore the static peers, as the ROS docs say). And a
+Fast DDS discovery server on the control host (the wheel's ``fast-discovery-server``), with
+``ROS_DISCOVERY_SERVER`` and ``SYSTEM_DEFAULT`` on both, and ``ROS_SUPER_CLIENT`` on the
+control host, whose recorder must learn of every topic.
 
 The test process stays in the machine's namespace and cannot reach DDS in the others: it talks
 to ``two_hosts_probe.py`` in a namespace through its standard streams. Needs root (``ip netns
@@ -24,6 +27,7 @@ import queue
 import re
 import shutil
 import signal
+import site
 import subprocess
 import sys
 import threading
@@ -48,7 +52,12 @@ OUTAGE_S = 2.0
 RECORDER_CATCH_UP_S = 1.0  # wall time the recorder gets for the last phase before SIGINT
 CMD_VEL_TIMEOUT_S = 0.5  # hardware_sim's default
 SUBNET = '10.231.0'
-MODES = ('subnet', 'static_peers')
+MODES = ('subnet', 'static_peers', 'discovery_server')
+DISCOVERY_PORT = 11811
+# The Fast DDS wheel's discovery server; its binary does not find the wheels' libraries alone.
+DISCOVERY_SERVER = Path(sys.executable).parent / 'fast-discovery-server'
+WHEEL_LIBRARIES = [Path(sys.prefix) / 'lib', *(
+    Path(path) / 'ros_fastrtps.libs' for path in site.getsitepackages())]
 
 pytestmark = pytest.mark.slow
 
@@ -80,8 +89,17 @@ class TwoHosts:
         """The child's environment on ``host``: the session's domain, this discovery mode."""
         env = dict(os.environ)
         env.pop('ROS_STATIC_PEERS', None)
+        env.pop('ROS_DISCOVERY_SERVER', None)
+        env.pop('ROS_SUPER_CLIENT', None)
         if mode == 'subnet':
             env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
+        elif mode == 'discovery_server':
+            env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SYSTEM_DEFAULT'
+            env['ROS_DISCOVERY_SERVER'] = f'{self.control.address}:{DISCOVERY_PORT}'
+            if host is self.control:
+                # A plain client learns only of the topics it uses itself: the recorder would
+                # miss sim/contact_wrench/*, which nothing on the control host reads.
+                env['ROS_SUPER_CLIENT'] = 'TRUE'
         else:
             other = self.control if host is self.vehicle else self.vehicle
             env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -198,11 +216,25 @@ class Suite:
         self.hosts, self.mode, self.tmp_path = hosts, mode, tmp_path
         self.processes, self.probes = {}, []
 
-    def start(self, name, host, args):
+    def start(self, name, host, args, env=None):
         log = (self.tmp_path / f'{name}.log').open('w')
         self.processes[name] = (subprocess.Popen(
-            self.hosts.command(host, PYTHON + args), stdout=log, stderr=subprocess.STDOUT,
-            env=self.hosts.env(host, self.mode)), log)
+            self.hosts.command(host, PYTHON + args if env is None else args), stdout=log,
+            stderr=subprocess.STDOUT, env=env or self.hosts.env(host, self.mode)), log)
+
+    def start_discovery_server(self):
+        """The Fast DDS discovery server on the control host, once it says it runs."""
+        if not DISCOVERY_SERVER.exists():
+            pytest.skip(f'no Fast DDS discovery server at {DISCOVERY_SERVER}')
+        libraries = os.pathsep.join(str(path) for path in WHEEL_LIBRARIES if path.is_dir())
+        self.start('discovery_server', self.hosts.control, [
+            str(DISCOVERY_SERVER), '-i', '0', '-l', self.hosts.control.address,
+            '-p', str(DISCOVERY_PORT)], env=dict(os.environ, LD_LIBRARY_PATH=libraries))
+        deadline = time.monotonic() + 30.0
+        while 'Server is running' not in self.output('discovery_server'):
+            self.check_alive('the discovery server')
+            assert time.monotonic() < deadline, self.output('discovery_server')
+            time.sleep(0.1)
 
     def probe(self, host, role, *args):
         probe = Probe(self.hosts.command(host, PYTHON + [str(PROBE), role, *args]),
@@ -282,6 +314,8 @@ def suite_topics():
 def test_the_loading_cycle_runs_across_the_link_and_the_control_host_records_it(
         suite_on, hosts, tmp_path, mode):
     suite = suite_on(mode)
+    if mode == 'discovery_server':
+        suite.start_discovery_server()
     suite.start('hardware_sim', hosts.vehicle, [
         '-m', 'umlm_ros.nodes.hardware_sim', '--ros-args', '-p', 'object:=sphere',
         '-p', f'real_time_factor:={RATE}'])
