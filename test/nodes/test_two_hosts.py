@@ -358,11 +358,9 @@ def test_the_loading_cycle_runs_across_the_link_and_the_control_host_records_it(
     assert 'cmd_vel timeout' not in output  # phase_manager kept the vehicle's commands coming
 
 
-def stop_time_after_link_loss(report, stopped_at_ns):
-    """Sim time from the last cmd_vel the vehicle got to its own stop, s; and that cmd_vel."""
-    before = [(stamp, speed) for stamp, speed in report['cmd_vel'] if stamp <= stopped_at_ns]
-    last_stamp, last_speed = before[-1]
-    return (stopped_at_ns - last_stamp) / 1e9, last_speed
+def sim_time_at(speeds, wall_ns):
+    """The stamp (sim ns) of the last joint_states published before ``wall_ns`` (wall)."""
+    return max(stamp for stamp, _, sent in speeds if sent <= wall_ns)
 
 
 def test_a_lost_link_stops_the_vehicle_faults_the_control_side_and_a_new_cycle_runs_after(
@@ -381,15 +379,15 @@ def test_a_lost_link_stops_the_vehicle_faults_the_control_side_and_a_new_cycle_r
     control.send('watch_motion')
     control.send('target')
     control.wait_for('moving', suite, what='the vehicle moving')
-    down = time.monotonic()
+    down, down_wall_ns = time.monotonic(), time.time_ns()
     hosts.link(up=False)
     try:
         fault = control.wait_for('phase', suite, timeout=OUTAGE_S + 5.0, phase='FAULT')
         assert control.phases() == ['IDLE', 'APPROACH', 'FAULT']
         time.sleep(max(0.0, down + OUTAGE_S - time.monotonic()))
     finally:
+        up, up_wall_ns = time.monotonic(), time.time_ns()  # just before: it is up at once
         hosts.link(up=True)
-    up = time.monotonic()
     control.send('watch_joint_states')
     back = control.wait_for('joint_states', suite, what='joint_states after the link is up')
     print(f'link down {up - down:.2f} s; FAULT {fault["wall"] - down:.2f} s after it went '
@@ -404,23 +402,31 @@ def test_a_lost_link_stops_the_vehicle_faults_the_control_side_and_a_new_cycle_r
     report = vehicle.wait_for('report', suite)
     code, output = suite.stop('hardware_sim')
     assert code == 0, output
-    # The vehicle stopped on its own, cmd_vel_timeout after the last command it received.
-    stops = [int(round(float(value) * 1e9)) for value in re.findall(
-        r'cmd_vel timeout: .*? at sim time ([0-9.]+) s', output)]
+    # The vehicle stopped on its own, cmd_vel_timeout after the last command it applied.
+    stops = re.findall(r'cmd_vel timeout: .*?commanded ([0-9.]+) m/s at sim time ([0-9.]+) s\)'
+                       r' at sim time ([0-9.]+) s', output)
     assert len(stops) == 1, output
-    elapsed, speed = stop_time_after_link_loss(report, stops[0])
-    print(f'vehicle stop {elapsed:.3f} s of sim time after the last cmd_vel ({speed:.3f} m/s)')
+    speed, commanded, stopped = (float(value) for value in stops[0])
     assert speed > 0.0  # it was moving on the last command it got
-    # The arrival's sim time is the newest joint_states stamp then: within a publish period.
-    assert CMD_VEL_TIMEOUT_S - 0.02 <= elapsed <= CMD_VEL_TIMEOUT_S + 0.02
-    # Then it stood still (the drive slows with 22 ms), and no cmd_vel came through: the
-    # link was down for 2 s of wall time, 6 s of sim time at factor 3 (1 s here leaves room
-    # for a loaded machine that does not keep the factor).
-    quiet = (stops[0], stops[0] + 1_000_000_000)
-    after = [value for stamp, value in report['speeds']
-             if quiet[0] + 150_000_000 <= stamp <= quiet[1]]
+    assert stopped - commanded == pytest.approx(CMD_VEL_TIMEOUT_S, abs=1e-3)
+    # No cmd_vel reached the vehicle's host while the link was down (the DDS reception times:
+    # no shared memory or loopback joins the namespaces).
+    speeds = report['speeds']
+    during = [wall for wall, _ in report['cmd_vel']
+              if down_wall_ns + 50_000_000 < wall < up_wall_ns]
+    assert not during, ([(wall - down_wall_ns) / 1e9 for wall in during],
+                        (up_wall_ns - down_wall_ns) / 1e9)
+    link_lost = sim_time_at(speeds, down_wall_ns) / 1e9
+    print(f'vehicle stop {stopped - link_lost:.3f} s of sim time after the link went down, '
+          f'{stopped - commanded:.3f} s after its last command ({speed:.3f} m/s)')
+    # Within the timeout of the loss, but for the last command's way through the simulator's
+    # executor (received before the loss, applied after it): 0.15 s of sim time is 50 ms.
+    assert stopped - link_lost <= CMD_VEL_TIMEOUT_S + 0.15
+    # And it stood still (the drive slows with 22 ms) until the link was back.
+    link_back = sim_time_at(speeds, up_wall_ns) / 1e9
+    after = [value for stamp, value, _ in speeds
+             if stopped + 0.15 <= stamp / 1e9 <= link_back]
     assert after and max(abs(value) for value in after) < 2e-3
-    assert not [stamp for stamp, _ in report['cmd_vel'] if quiet[0] < stamp <= quiet[1]]
     code, output = suite.stop('bringup')
     assert code == 0, output
     # The first FAULT is the watchdog's (steady clock), as for a dead simulator.

@@ -17,9 +17,11 @@ Roles:
     (a ``std_srvs/srv/Trigger``), ``watch_motion``, ``watch_joint_states``, ``lift``
     (report the object's rise since the first pose, m), ``quit``.
 ``vehicle``
-    Beside the simulator on the vehicle's host. It records, in simulation time, when each
-    ``cmd_vel`` arrived (the newest ``joint_states`` stamp then) and the vehicle's speed in
-    every ``joint_states``. Command ``report`` prints them as one ``report`` event.
+    Beside the simulator on the vehicle's host. It records when each ``cmd_vel`` arrived (the
+    DDS reception time, wall clock ns: what a busy executor here does later does not shift it)
+    and, for every ``joint_states``, its stamp (simulation time), the vehicle's speed and when
+    it was published (the DDS source time, wall clock ns). One machine, one wall clock.
+    Command ``report`` prints them as one ``report`` event.
 """
 
 from __future__ import annotations
@@ -124,20 +126,18 @@ class Vehicle:
     """The vehicle host's probe: when cmd_vel arrived and the vehicle's speed, sim time."""
 
     def __init__(self, node: rclpy.node.Node) -> None:
-        self.latest_ns: int | None = None
-        self.cmd_vel: list[tuple[int, float]] = []  # (sim ns at arrival, linear.x)
-        self.speeds: list[tuple[int, float]] = []  # (stamp ns, vehicle_x speed)
-        node.create_subscription(JointState, "/umlm/joint_states", self.on_joint_states, 100)
-        node.create_subscription(Twist, "/umlm/cmd_vel", self.on_cmd_vel, 100)
+        self.cmd_vel: list[tuple[int, float]] = []  # (wall ns received, linear.x)
+        self.speeds: list[tuple[int, float, int]] = []  # (stamp ns, speed m/s, wall ns sent)
+        node.create_subscription(JointState, "/umlm/joint_states", self.on_joint_states, 1000)
+        node.create_subscription(Twist, "/umlm/cmd_vel", self.on_cmd_vel, 1000)
 
-    def on_joint_states(self, msg: JointState) -> None:
-        self.latest_ns = stamp_ns(msg.header.stamp)
+    def on_joint_states(self, msg: JointState, info: dict) -> None:
         index = list(msg.name).index("vehicle_x")
-        self.speeds.append((self.latest_ns, msg.velocity[index]))
+        self.speeds.append((stamp_ns(msg.header.stamp), msg.velocity[index],
+                            info["source_timestamp"]))
 
-    def on_cmd_vel(self, msg: Twist) -> None:
-        if self.latest_ns is not None:
-            self.cmd_vel.append((self.latest_ns, msg.linear.x))
+    def on_cmd_vel(self, msg: Twist, info: dict) -> None:
+        self.cmd_vel.append((info["received_timestamp"], msg.linear.x))
 
     def poll(self) -> None:
         pass

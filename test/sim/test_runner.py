@@ -218,7 +218,9 @@ def test_a_moving_vehicle_stops_on_its_own_after_cmd_vel_timeout_of_sim_time(run
     assert runner.vehicle_command == 0.0
     assert runner.motor_target == 2.0  # the motor holds its last target
     kind, text = next(item for item in recorder.messages if item[0] == 'cmd_vel_timeout')
-    assert 'no vehicle command for 0.3 s of simulation time' in text and '0.200 m/s' in text
+    assert 'no vehicle command for 0.3 s of simulation time' in text
+    assert f'(it was commanded 0.200 m/s at sim time {commanded_at / 1e9:.4f} s)' in text
+    assert f'at sim time {stopped_at / 1e9:.4f} s; the motor holds' in text
     assert recorder.wait_for(lambda r: runner.sim_time_ns() >= stopped_at + 3e8)
     speed = runner.post(lambda: repr(runner.scene.joint_velocities()['vehicle_x']))
     assert speed.wait(WAIT_S) and float(speed.message) == pytest.approx(0.0, abs=1e-3)

@@ -172,6 +172,7 @@ class SimulationRunner:
         # Physics-thread state (touched by that thread only once it runs).
         self._time_offset_ns = 0
         self._vehicle_deadline_ns: int | None = None  # a moving vehicle stops then, sim ns
+        self._vehicle_commanded_ns = 0  # sim time of the last vehicle command applied, ns
         self._paused = False
         self._anchor: tuple[float, int, float] | None = None
         self._stepped = 0
@@ -279,6 +280,7 @@ class SimulationRunner:
     # ------------------------------------------------------------------ physics thread
     def _command_vehicle(self, speed: float) -> None:
         self.scene.command_vehicle(speed)
+        self._vehicle_commanded_ns = self.sim_time_ns()
         moving = self.scene.vehicle_command != 0.0
         self._vehicle_deadline_ns = (
             self.sim_time_ns() + seconds_to_ns(self.cmd_vel_timeout) if moving else None)
@@ -298,8 +300,9 @@ class SimulationRunner:
         self.vehicle_timeouts.append(now)
         self._warn("cmd_vel_timeout",
                    f"no vehicle command for {self.cmd_vel_timeout:g} s of simulation time: "
-                   f"the vehicle stops (it was commanded {speed:.3f} m/s) at sim time "
-                   f"{now / 1e9:.4f} s; the motor holds its target")
+                   f"the vehicle stops (it was commanded {speed:.3f} m/s at sim time "
+                   f"{self._vehicle_commanded_ns / 1e9:.4f} s) at sim time {now / 1e9:.4f} s; "
+                   "the motor holds its target")
         return None
 
     def _reset(self) -> str:
