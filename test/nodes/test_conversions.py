@@ -100,10 +100,10 @@ def test_motor_command_refuses_wrong_names_lengths_and_non_finite_values(fields,
         motor_command_from_joint_state(msg)
 
 
-def test_twist_gives_linear_x_and_names_what_the_vehicle_ignores():
+def test_twist_gives_linear_x_and_names_and_values_what_the_vehicle_ignores():
     msg = Twist()
     msg.linear.x, msg.angular.z = 0.4, 0.2
-    assert vehicle_speed_from_twist(msg) == (0.4, ('angular.z',))
+    assert vehicle_speed_from_twist(msg) == (0.4, ('angular.z = 0.2',))
     msg.linear.x = math.inf
     with pytest.raises(CommandError, match='linear.x = inf'):
         vehicle_speed_from_twist(msg)

@@ -157,7 +157,7 @@ def joint_state_by_name(
 
     The names must be exactly ``expected`` (any order, each once). Each of ``fields`` must hold
     one finite value per name; a field not asked for may be empty (as ``JointState`` allows)
-    or hold one value per name.
+    or hold one finite value per name.
 
     Raises
     ------
@@ -184,6 +184,13 @@ def joint_state_by_name(
         size = len(getattr(msg, field))
         if size != count and (field in fields or size != 0):
             raise MeasurementError(f"joint_states {field} has {size} values for {count} names")
+    for field in ("position", "velocity", "effort"):
+        if field in fields:
+            continue
+        for name, value in zip(names, getattr(msg, field), strict=False):
+            if not math.isfinite(value):  # not used, but a NaN anywhere: the sender is broken
+                raise MeasurementError(f"joint_states {field} of {name} = {float(value)!r} is "
+                                       "not finite")
     out: dict[str, dict[str, float]] = {}
     for field in fields:
         values = dict(zip(names, (float(v) for v in getattr(msg, field)), strict=True))
@@ -212,7 +219,7 @@ def pose_from_message(msg: PoseStamped, frame_id: str) -> tuple[np.ndarray, np.n
         if not np.all(np.isfinite(values)):
             raise MeasurementError(f"{name} = {values.tolist()} is not finite")
     if not float(np.linalg.norm(quat_wxyz)) > 1e-9:
-        raise MeasurementError("pose.orientation has zero length")
+        raise MeasurementError(f"pose.orientation = {quat_wxyz.tolist()} has zero length")
     return position, quat_wxyz
 
 
@@ -313,7 +320,9 @@ def motor_command_message(
 
 
 def vehicle_speed_from_twist(msg: Twist) -> tuple[float, tuple[str, ...]]:
-    """Return ``linear.x`` (m/s) and the names of the non-zero components the vehicle ignores.
+    """Return ``linear.x`` (m/s) and the non-zero components the vehicle ignores.
+
+    The ignored components come as ``'linear.y = 0.3'`` (name and value), for the warning.
 
     Raises
     ------
@@ -328,7 +337,7 @@ def vehicle_speed_from_twist(msg: Twist) -> tuple[float, tuple[str, ...]]:
                 raise CommandError(f"cmd_vel {part}.{axis} = {value!r} is not finite")
     speed = float(msg.linear.x)
     ignored = tuple(
-        f"{part}.{axis}"
+        f"{part}.{axis} = {float(getattr(vector, axis))!r}"
         for part, vector in (("linear", msg.linear), ("angular", msg.angular))
         for axis in ("x", "y", "z")
         if (part, axis) != ("linear", "x") and getattr(vector, axis) != 0.0
@@ -359,7 +368,8 @@ def measured_joints(
         Naming the field and the value: names not unique, unknown (not in ``known``) or
         missing (not all of ``required``); position or velocity of another length than the
         names (velocity may be empty: then zero), effort neither empty nor that length; a
-        required value that is NaN or infinite.
+        value that is NaN or infinite, in any field of any joint (a NaN anywhere says the
+        sender is broken; nothing of the message is used).
     """
     names = list(msg.name)
     count = len(names)
@@ -382,14 +392,16 @@ def measured_joints(
     if len(msg.effort) not in (0, count):
         raise CommandError(f"joint_states effort has {len(msg.effort)} values for "
                            f"{count} names")
+    for field in ("position", "velocity", "effort"):
+        for name, value in zip(names, getattr(msg, field), strict=False):
+            if not math.isfinite(value):
+                raise CommandError(f"joint_states {name} {field} = {float(value)!r} is not "
+                                   "finite")
     out = {}
     for name in required:
         index = names.index(name)
         position = float(msg.position[index])
         velocity = float(msg.velocity[index]) if len(msg.velocity) else 0.0
-        for field, value in (("position", position), ("velocity", velocity)):
-            if not math.isfinite(value):
-                raise CommandError(f"joint_states {name} {field} = {value!r} is not finite")
         out[name] = (position, velocity)
     return out
 

@@ -176,6 +176,7 @@ class ForceEstimator(Node):
         self.last_estimate: ForceEstimate | None = None
         self._held_since: list[int | None] = [None, None]
         self._last_diagnostics: tuple[int, tuple] | None = None
+        self._last_stamp_ns: int | None = None  # of the last joint state estimated
 
         qos = QoSProfile(depth=QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
@@ -256,7 +257,14 @@ class ForceEstimator(Node):
     def _estimate(self, msg: JointState) -> ForceEstimate:
         fields = joint_state_by_name(msg, JOINT_NAMES)
         sample = JointSample.from_joints(fields["position"], fields["effort"])
-        return self.estimator.estimate(sample, self.target)
+        estimate = self.estimator.estimate(sample, self.target)
+        stamp = stamp_ns_of(msg.header.stamp)
+        if self._last_stamp_ns is not None and stamp < self._last_stamp_ns:
+            # An estimate stamped before the one already published: a stale or foreign message
+            # (checked last, so that a message bad in itself is dropped for what is wrong in it).
+            raise MeasurementError(f"joint_states stamp {stamp / 1e9:.4f} s goes back from "
+                                   f"{self._last_stamp_ns / 1e9:.4f} s")
+        return estimate
 
     def _on_joint_states(self, msg: JointState) -> None:
         estimate = self._parse_or_drop(JOINT_STATES_TOPIC, self._estimate, msg)
@@ -271,6 +279,7 @@ class ForceEstimator(Node):
             return
         self.estimates += 1
         self.last_estimate = estimate
+        self._last_stamp_ns = stamp
 
     # ------------------------------------------------------------------ output
     def _publish(self, estimate: ForceEstimate, source: JointState) -> None:
