@@ -60,7 +60,7 @@ from umlm_ros.nodes.bag_storage import (
 )
 from umlm_ros.nodes.errors import ConfigurationError
 from umlm_ros.nodes.launching import run_nodes
-from umlm_ros.nodes.parameters import NodeParameter, declare
+from umlm_ros.nodes.parameters import NodeParameter, RefusedChangesLogged, declare
 
 NODE_NAME = "bag_recorder"
 DEFAULT_NAMESPACE = "/umlm"
@@ -181,7 +181,7 @@ def default_bag_name(now: datetime.datetime | None = None) -> str:
     return (now or datetime.datetime.now()).strftime(BAG_NAME_FORMAT)
 
 
-class BagRecorder(Node):
+class BagRecorder(RefusedChangesLogged, Node):
     """Record topics into a rosbag2 directory (MCAP, Jazzy's format) from raw subscriptions.
 
     Parameters

@@ -63,6 +63,7 @@ from umlm_ros.nodes.errors import CommandError, ConfigurationError, MeasurementE
 from umlm_ros.nodes.launching import run_nodes
 from umlm_ros.nodes.parameters import (
     NodeParameter,
+    RefusedChangesLogged,
     declare,
     declare_umlm_parameters,
 )
@@ -141,7 +142,7 @@ _SOURCE_TEXT = {
 }
 
 
-class ForceEstimator(Node):
+class ForceEstimator(RefusedChangesLogged, Node):
     """Contact forces of both fingers from ``joint_states`` (and ``target_pose``).
 
     Parameters

@@ -56,6 +56,7 @@ from umlm_ros.nodes.errors import CommandError, ConfigurationError
 from umlm_ros.nodes.launching import run_nodes
 from umlm_ros.nodes.parameters import (
     NodeParameter,
+    RefusedChangesLogged,
     declare,
     declare_umlm_parameters,
 )
@@ -179,7 +180,7 @@ class HardwareSimConfig:
 
 
 # ---------------------------------------------------------------------- the node
-class HardwareSim(Node):
+class HardwareSim(RefusedChangesLogged, Node):
     """The UMLM on its vehicle in MuJoCo, behind the topics and services of the hardware.
 
     Parameters

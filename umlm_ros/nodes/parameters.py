@@ -27,10 +27,16 @@ import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.exceptions import (
     InvalidParameterTypeException,
     InvalidParameterValueException,
+    ParameterNotDeclaredException,
     ParameterUninitializedException,
 )
 from rclpy.node import Node
@@ -111,6 +117,35 @@ class NodeParameter:
         """Return the error for a value of this parameter that is not allowed."""
         text = f"parameter {self.name} = {value!r} is refused: allowed {self.range_text()}"
         return ConfigurationError(text + (f" ({detail})" if detail else ""))
+
+
+class RefusedChangesLogged:
+    """Mixin for a :class:`~rclpy.node.Node`: a refused run-time parameter change is logged.
+
+    rclpy checks a change (``ros2 param set``, the ``set_parameters`` services) against the
+    descriptor and answers ``successful: false`` with a reason, but logs nothing, and for a
+    value of the wrong type its reason does not name the parameter. With this mixin first in
+    the bases, the node logs one warning naming the parameter, the value and the reason, and
+    the answer's reason starts with the parameter and the value too. A parameter the node does
+    not declare is answered the same way (rclpy raises ParameterNotDeclaredException, whose
+    text its service sends as "undeclared parameter(s): []", naming nothing).
+    """
+
+    def set_parameters_atomically(self, parameter_list: list[Parameter]) -> SetParametersResult:
+        """Set ``parameter_list`` as rclpy does; warn if it is refused (see the class)."""
+        given = ", ".join(f"{item.name} = {item.value!r}" for item in parameter_list)
+        try:
+            result = super().set_parameters_atomically(parameter_list)
+        except ParameterNotDeclaredException:
+            undeclared = [item.name for item in parameter_list
+                          if not self.has_parameter(item.name)]
+            result = SetParametersResult(
+                successful=False, reason=f"{', '.join(undeclared)} not declared by "
+                f"{self.get_fully_qualified_name()}")
+        if not result.successful:
+            result.reason = f"{given}: {result.reason}"
+            self.get_logger().warning(f"parameter change refused: {result.reason}")
+        return result
 
 
 def umlm_parameter(name: str, spec: Spec) -> NodeParameter:

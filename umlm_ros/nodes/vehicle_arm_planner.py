@@ -33,7 +33,12 @@ from umlm_ros.nodes.conversions import (
 )
 from umlm_ros.nodes.errors import ConfigurationError
 from umlm_ros.nodes.launching import run_nodes
-from umlm_ros.nodes.parameters import NodeParameter, declare, declare_umlm_parameters
+from umlm_ros.nodes.parameters import (
+    NodeParameter,
+    RefusedChangesLogged,
+    declare,
+    declare_umlm_parameters,
+)
 from umlm_ros.nodes.throttle import WarningThrottle
 from umlm_ros.sim.objects import OBJECT_NAMES, convex_form, object_shape
 
@@ -70,7 +75,7 @@ PARAMETERS: dict[str, NodeParameter] = {
 }
 
 
-class VehicleArmPlannerNode(Node):
+class VehicleArmPlannerNode(RefusedChangesLogged, Node):
     """The planner behind ``target_pose``, ``plan`` and ``planner/status``.
 
     Parameters
