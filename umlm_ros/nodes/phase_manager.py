@@ -50,9 +50,11 @@ from umlm_ros.nodes.conversions import (
     stamp_ns_of,
 )
 from umlm_ros.nodes.errors import CommandError, ConfigurationError
+from umlm_ros.nodes.health import InputHealth
 from umlm_ros.nodes.launching import run_nodes
 from umlm_ros.nodes.parameters import (
     NodeParameter,
+    RefusedChangesLogged,
     declare,
     declare_umlm_parameters,
     settings_parameters,
@@ -100,7 +102,7 @@ PARAMETERS: dict[str, NodeParameter] = {
 }
 
 
-class PhaseManager(Node):
+class PhaseManager(RefusedChangesLogged, Node):
     """The phase machine behind ``plan``, ``joint_states`` and its services.
 
     Parameters
@@ -135,6 +137,8 @@ class PhaseManager(Node):
                 raise
             raise ConfigurationError(f"the UMLM parameters are refused: {error}") from error
         self.rejected: dict[str, int] = {}
+        # /diagnostics: the six estimated_wrench topics count as one.
+        self.health = InputHealth((JOINT_STATES_TOPIC, ODOM_TOPIC, PLAN_TOPIC, "estimated_wrench"))
         self._plan: PlannedCycle | None = None
         self._plan_stamp_ns: int | None = None
         self._last: Measurement | None = None
@@ -165,7 +169,8 @@ class PhaseManager(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(min(0.05, self.watchdog_timeout / 5.0), self._check_watchdog,
                           clock=steady)
-        self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics, clock=steady)
+        self.create_timer(DIAGNOSTICS_PERIOD_S, lambda: self._publish_diagnostics(advance=True),
+                          clock=steady)
         self._publish_phase([Phase.IDLE], ["start-up"])
 
     # ------------------------------------------------------------------ start-up
@@ -190,8 +195,10 @@ class PhaseManager(Node):
 
     # ------------------------------------------------------------------ helpers
 
-    def _drop(self, topic: str, reason: str) -> None:
+    def _drop(self, topic: str, reason: str, counted_as: str | None = None) -> None:
         self.rejected[topic] = self.rejected.get(topic, 0) + 1
+        self.health.dropped(counted_as or topic, reason if counted_as is None else
+                            f"{topic}: {reason}")
         self._warn(topic, f"{topic} dropped: {reason}")
 
     def _publish_phase(self, entered: list[Phase], reasons: list[str]) -> None:
@@ -239,6 +246,7 @@ class PhaseManager(Node):
 
     # ------------------------------------------------------------------ subscriptions
     def _on_plan(self, msg: JointState) -> None:
+        self.health.received(PLAN_TOPIC)
         try:
             values = plan_values(msg)
             stamp = stamp_ns_of(msg.header.stamp)
@@ -272,6 +280,7 @@ class PhaseManager(Node):
         return refused
 
     def _on_odom(self, msg: Odometry) -> None:
+        self.health.received(ODOM_TOPIC)
         x = float(msg.pose.pose.position.x)
         speed = float(msg.twist.twist.linear.x)
         if not (math.isfinite(x) and math.isfinite(speed)):
@@ -280,13 +289,18 @@ class PhaseManager(Node):
         self._odom = (x, speed)
 
     def _on_wrench(self, name: str, msg: WrenchStamped) -> None:
+        self.health.received("estimated_wrench")
         force = force_norm_of(msg)
         if not math.isfinite(force):
-            self._drop(ESTIMATED_WRENCH_TOPIC.format(name=name), "force is not finite")
+            given = msg.wrench.force
+            self._drop(ESTIMATED_WRENCH_TOPIC.format(name=name),
+                       f"wrench.force = [{given.x!r}, {given.y!r}, {given.z!r}] is not finite",
+                       counted_as="estimated_wrench")
             return
         self._forces[name] = (force, time.monotonic())
 
     def _on_joint_states(self, msg: JointState) -> None:
+        self.health.received(JOINT_STATES_TOPIC)
         try:
             joints = measured_joints(msg, MEASURED)
             stamp = stamp_ns_of(msg.header.stamp)
@@ -319,6 +333,9 @@ class PhaseManager(Node):
                 done: str) -> Trigger.Response:
         response.success = refused is None
         response.message = done if refused is None else refused
+        if refused is not None:
+            self.health.error(f"request refused: {refused}")
+            self.get_logger().warning(f"request refused: {refused}")
         return response
 
     def _on_start(self, _request: Trigger.Request, response: Trigger.Response) -> object:
@@ -352,7 +369,7 @@ class PhaseManager(Node):
                 f"watchdog: no joint_states for {silent:.2f} s (watchdog_timeout "
                 f"{self.watchdog_timeout:g} s)", self._last))
 
-    def _publish_diagnostics(self) -> None:
+    def _publish_diagnostics(self, advance: bool = False) -> None:
         phase = self.phase
         estimator = self.estimator_available()
         status = DiagnosticStatus(name=f"{self.get_name()}: phase", hardware_id="umlm")
@@ -371,6 +388,8 @@ class PhaseManager(Node):
             KeyValue(key="force_estimate", value="available" if estimator else "absent"),
             KeyValue(key="joint_states", value="never" if self._last_stamp_ns is None else
                      f"{time.monotonic() - self._last_joint_states_wall:.3f} s ago"),
+            *(KeyValue(key=key, value=value)
+              for key, value in self.health.values(advance=advance).items()),
         ]
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
