@@ -259,8 +259,9 @@ class PhaseManager(RefusedChangesLogged, Node):
             return
         if self.phase is not Phase.IDLE:
             if plan != self._plan:
-                self._warn("plan_ignored", f"plan ignored: the phase is {self.phase.value} "
-                           "(a cycle starts in IDLE only)")
+                self._warn("plan_ignored", f"plan ignored (vehicle_x = {plan.vehicle_x:.4f} m, "
+                           f"theta0 = {plan.theta0:.4f} rad): the phase is {self.phase.value} "
+                           "(a cycle starts in IDLE only; this one goes on)")
             return
         self._plan, self._plan_stamp_ns = plan, stamp
         if not self.auto_start:
