@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, Twist, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
@@ -422,6 +423,38 @@ def test_defaults_are_the_contract(ros_context):
         node.destroy_node()
 
 
+def simulation_status(sim, condition=lambda status, values: True, timeout=10.0):
+    """The next hardware_sim status on /diagnostics that satisfies ``condition``."""
+    def wanted(array):
+        return any(status.name == 'hardware_sim: simulation' and condition(
+            status, {item.key: item.value for item in status.values}) for status in array.status)
+
+    array = sim.wait_for_message(DiagnosticArray, '/diagnostics', wanted, timeout=timeout)
+    status, = [s for s in array.status if s.name == 'hardware_sim: simulation']
+    return status, {item.key: item.value for item in status.values}
+
+
+def test_diagnostics_give_the_real_time_factor_the_rate_and_the_inputs(make_sim):
+    sim = make_sim(real_time_factor=1.0)
+    bad = JointState(name=['theta1'], position=[math.nan])
+    sim.publish(JointState, '/umlm/motor_command', bad)
+    # Every second (steady clock): one status, whose figures span that second.
+    status, values = simulation_status(
+        sim, lambda s, v: v['dropped_motor_command'] == '1' and v['published'] != '0')
+    assert status.hardware_id == 'umlm'
+    assert values['real_time_factor'] == '1'
+    assert values['received_motor_command'] == '1' and values['dropped_cmd_vel'] == '0'
+    assert 'motor_command: motor command position = nan is not finite' in values['last_error']
+    assert values['paused'] == 'false' and values['divergence_resets'] == '0'
+    # Over a whole second of a running simulation: sim time per wall second near 1, and the
+    # state published at publish_rate (100 Hz) per second of sim time.
+    status, values = simulation_status(sim)
+    measured = float(values['real_time_factor_measured'])
+    assert measured == pytest.approx(1.0, abs=0.3), values  # a loaded machine
+    assert float(values['rate_published_Hz']) == pytest.approx(100.0 * measured, rel=0.1)
+    assert float(values['capacity']) > 0.0
+
+
 def test_a_physics_failure_is_not_fatal_when_the_scene_diverges(make_sim):
     """A NaN forced into the state: the node resets, pauses and keeps answering."""
     sim = make_sim(real_time_factor=0.0)
@@ -437,6 +470,9 @@ def test_a_physics_failure_is_not_fatal_when_the_scene_diverges(make_sim):
     assert sim.spin_until(lambda: sim.node.paused)
     assert sim.node.failure is None
     assert sim.node.motor_target == pytest.approx(HOME_THETA1)  # back to the keyframe
+    status, values = simulation_status(sim, lambda s, v: v['paused'] == 'true')
+    assert status.level == DiagnosticStatus.WARN and values['divergence_resets'] == '1', values
+    assert values['last_error'].startswith('the simulation diverged'), values
     answer = sim.call(SetBool, '/umlm/sim/pause', SetBool.Request(data=False))
     assert answer.success
     joints, _ = latest_joints(sim)
@@ -451,7 +487,7 @@ def test_docs_list_every_parameter_topic_and_service_of_the_node():
         assert f'| `{name}` |' in section, name
     names = [value for key, value in vars(hardware_sim).items()
              if key.endswith(('_TOPIC', '_SERVICE'))]
-    assert len(names) == 9
+    assert len(names) == 10
     for name in names:
         shown = name.replace('{name}', '{left,right}_{1,2,3}')
         assert f'| `{shown}` |' in section, name

@@ -28,12 +28,16 @@ from __future__ import annotations
 import collections
 import math
 import sys
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, Twist, WrenchStamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -53,6 +57,12 @@ from umlm_ros.nodes.conversions import (
     wrench_stamped_message,
 )
 from umlm_ros.nodes.errors import CommandError, ConfigurationError
+from umlm_ros.nodes.health import (
+    DIAGNOSTICS_PERIOD_S,
+    DIAGNOSTICS_TOPIC,
+    InputHealth,
+    status,
+)
 from umlm_ros.nodes.launching import run_nodes
 from umlm_ros.nodes.parameters import (
     NodeParameter,
@@ -206,6 +216,9 @@ class HardwareSim(RefusedChangesLogged, Node):
             self.set_parameters([Parameter("use_sim_time", value=False)])
             self.get_logger().info("use_sim_time ignored: hardware_sim publishes /clock")
         self.rejected: collections.Counter[str] = collections.Counter()
+        self.health = InputHealth((MOTOR_COMMAND_TOPIC, CMD_VEL_TOPIC))
+        self.divergence_resets = 0  # divergences, each answered by a reset and a pause
+        self.published = 0  # state publications (physics thread)
         self.object_outside = False  # the object's centre is off the ground plane
         self._warn = WarningThrottle(self.get_logger())
         try:
@@ -244,7 +257,7 @@ class HardwareSim(RefusedChangesLogged, Node):
             steps_per_state=self.config.steps_per_publish,
             real_time_factor=self.config.real_time_factor,
             on_state=self._publish_state,
-            warn=self._warn,
+            warn=self._runner_warning,
             error=self._runner_error,
             on_failure=self._on_failure,
         )
@@ -258,6 +271,10 @@ class HardwareSim(RefusedChangesLogged, Node):
         self.create_service(Trigger, RESET_SERVICE, self._on_reset, qos_profile=SERVICE_QOS)
         self.create_service(SetBool, PAUSE_SERVICE, self._on_pause, qos_profile=SERVICE_QOS)
         self.add_post_set_parameters_callback(self._on_parameters_set)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos)
+        self._diagnostics_mark = (time.monotonic(), 0, 0)  # wall s, sim ns, publications
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics,
+                          clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
 
         self.get_logger().info(
             f"simulating object {self.config.object_name!r}, gripper group "
@@ -356,10 +373,64 @@ class HardwareSim(RefusedChangesLogged, Node):
 
     # ------------------------------------------------------------------ executor callbacks
 
+    def _runner_warning(self, kind: str, text: str) -> None:
+        self.health.error(text)
+        self._warn(kind, text)
+
     def _runner_error(self, kind: str, text: str) -> None:
         if kind == "diverged":
+            self.divergence_resets += 1
             text += f" (call {PAUSE_SERVICE} with data: false)"
+        self.health.error(text.splitlines()[0])
         self.get_logger().error(text)
+
+    def diagnostics_status(self) -> DiagnosticStatus:
+        """Return the simulator's health: real-time factor, divergence resets, inputs, errors.
+
+        The measured factor and the publication rate span the time since the previous call.
+        """
+        now, sim_ns, published = time.monotonic(), self.sim_time_ns(), self.published
+        then, sim_then, published_then = self._diagnostics_mark
+        self._diagnostics_mark = (now, sim_ns, published)
+        elapsed = now - then
+        measured = (sim_ns - sim_then) / 1e9 / elapsed if elapsed > 0.0 else 0.0
+        asked = self.runner.real_time_factor
+        done = self.throughput()
+        if self.failure is not None:
+            level, message = DiagnosticStatus.ERROR, f"the physics thread failed: {self.failure!r}"
+        elif self.paused:
+            level = DiagnosticStatus.WARN
+            message = "paused" + (f" ({self.divergence_resets} divergence resets)"
+                                  if self.divergence_resets else "")
+        elif asked > 0.0 and measured < 0.9 * asked:
+            level = DiagnosticStatus.WARN
+            message = f"real_time_factor {asked:g} not reached: {measured:.3f}"
+        else:
+            level, message = DiagnosticStatus.OK, f"running at {measured:.3f}x real time"
+        values = {
+            "real_time_factor": f"{asked:g}",
+            "real_time_factor_measured": f"{measured:.4f}",
+            "capacity": f"{done.capacity:.3f}",
+            "sim_time_s": f"{sim_ns / 1e9:.3f}",
+            "paused": str(self.paused).lower(),
+            "divergence_resets": str(self.divergence_resets),
+            "published": str(published),
+            "rate_published_Hz": f"{(published - published_then) / elapsed:.2f}"
+                                 if elapsed > 0.0 else "0.00",
+            **self.health.values(),
+            "clamped_motor_command": str(self.rejected[MOTOR_COMMAND_TOPIC + ":clamped"]),
+            "clamped_cmd_vel": str(self.rejected[CMD_VEL_TOPIC + ":clamped"]),
+        }
+        return status(level, f"{NODE_NAME}: simulation", message, values)
+
+    def publish_diagnostics(self) -> None:
+        """Publish :meth:`diagnostics_status` on /diagnostics (every second, steady clock)."""
+        try:
+            array = DiagnosticArray(status=[self.diagnostics_status()])
+            array.header.stamp = self.get_clock().now().to_msg()
+            self._diagnostics_pub.publish(array)
+        except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
+            self.get_logger().error(f"publishing the diagnostics failed: {error!r}")
 
     def _on_failure(self, error: BaseException) -> None:
         if self.context.ok():
@@ -378,10 +449,12 @@ class HardwareSim(RefusedChangesLogged, Node):
         except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
             reason = f"unreadable ({error!r})"
         self.rejected[topic] += 1
+        self.health.dropped(topic, reason)
         self._warn(key, f"{topic} dropped: {reason}")
         return None
 
     def _on_motor_command(self, msg: JointState) -> None:
+        self.health.received(MOTOR_COMMAND_TOPIC)
         parsed = self._parse_or_drop(
             MOTOR_COMMAND_TOPIC, "motor_command",
             lambda m: check_motor_command(motor_command_from_joint_state(m, MOTOR_JOINT),
@@ -393,11 +466,13 @@ class HardwareSim(RefusedChangesLogged, Node):
         command, notes = parsed
         if notes:  # one warning per message, naming every clamped field
             self.rejected[MOTOR_COMMAND_TOPIC + ":clamped"] += 1
+            self.health.error(f"{MOTOR_COMMAND_TOPIC}: {'; '.join(notes)}")
             self._warn("motor_command_clamped", "; ".join(notes))
         if not command.empty:
             self.runner.command_motor(command)
 
     def _on_cmd_vel(self, msg: Twist) -> None:
+        self.health.received(CMD_VEL_TOPIC)
         parsed = self._parse_or_drop(CMD_VEL_TOPIC, "cmd_vel", vehicle_speed_from_twist, msg)
         if parsed is None:
             return
@@ -409,6 +484,7 @@ class HardwareSim(RefusedChangesLogged, Node):
         speed, notes = check_vehicle_speed(speed, self.limits)
         if notes:
             self.rejected[CMD_VEL_TOPIC + ":clamped"] += 1
+            self.health.error(f"{CMD_VEL_TOPIC} linear.x: {'; '.join(notes)}")
             self._warn("cmd_vel_clamped", f"{CMD_VEL_TOPIC} linear.x: {'; '.join(notes)}")
         self.runner.command_vehicle(speed)
 
@@ -450,6 +526,7 @@ class HardwareSim(RefusedChangesLogged, Node):
         fifth. A new subscriber gets the next message, at most one publish period later.
         """
         readout = self._readout
+        self.published += 1
         self._check_workspace(readout)
         if self._clock_pub.get_subscription_count():
             self._clock_pub.publish(clock_message(stamp, self._clock_msg))
