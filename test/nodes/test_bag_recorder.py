@@ -121,7 +121,9 @@ def test_by_default_the_namespace_clock_and_diagnostics_are_recorded(recording):
     assert set(messages) == {'/umlm/a', '/umlm/deep/b', '/clock', '/diagnostics'}
     assert [m.data for _, m in messages['/umlm/a']] == ['a0', 'a1', 'a2']
     assert [m.clock.sec for _, m in messages['/clock']] == [0, 1, 2, 3]
-    assert messages['/diagnostics'][0][1].status[0].message == 'ok'
+    # The probe's, beside the recorder's own (every second).
+    ours = [m for _, m in messages['/diagnostics'] if m.status[0].name == 'x']
+    assert [m.status[0].message for m in ours] == ['ok']
     assert connections['/clock'].msgtype == 'rosgraph_msgs/msg/Clock'
     assert connections['/diagnostics'].msgtype == 'diagnostic_msgs/msg/DiagnosticArray'
     assert rec.recorder.counts() == {t: len(m) for t, m in messages.items()}
@@ -162,7 +164,7 @@ def test_a_latched_topic_is_recorded_with_its_offered_qos_and_type_hash(recordin
 def test_a_topic_that_appears_later_is_picked_up(recording):
     rec = recording()
     rec.harness.spin_for(0.5)
-    assert rec.recorder.recorded == {}
+    assert set(rec.recorder.recorded) <= {'/diagnostics'}  # its own, every second
     rec.publish(String, '/umlm/late', strings('l0', 'l1'))
     rec.wait_for_counts({'/umlm/late': 2})
     messages, _ = rec.read()
@@ -247,7 +249,9 @@ def test_max_chunk_age_writes_the_chunk_while_recording(recording):
     assert rec.recorder.writer.pending_bytes() == 0
     from umlm_ros.nodes.bag_storage import scan_mcap
 
-    assert scan_mcap(rec.recorder.writer.mcap_path).counts() == {'/umlm/a': 2}  # on disk
+    on_disk = scan_mcap(rec.recorder.writer.mcap_path).counts()
+    on_disk.pop('/diagnostics', None)  # the recorder's own, every second
+    assert on_disk == {'/umlm/a': 2}
 
 
 def test_a_write_error_is_the_node_failure_and_shuts_the_context_down(recording):
@@ -273,3 +277,33 @@ def test_a_later_publisher_the_subscription_cannot_match_gets_a_warning(recordin
     assert rec.harness.spin_until(lambda: warnings), 'no warning'
     assert warnings[0].startswith('/umlm/a: the publisher /probe offers best_effort, volatile')
     assert 'misses its messages' in warnings[0]
+
+
+def test_diagnostics_give_the_counts_the_rate_and_what_is_not_recorded(recording):
+    rec = recording(topics=['a', 'b'])
+    statuses = []
+    rec.probe.create_subscription(DiagnosticArray, '/diagnostics', lambda array: statuses.extend(
+        s for s in array.status if s.name == 'bag_recorder: recording'), 10)
+    rec.publish(String, '/umlm/a', strings('a0', 'a1'))
+    # /umlm/b with two types: not recorded, one warning, and WARN on /diagnostics.
+    from std_msgs.msg import Float64
+    rec.probe.create_publisher(String, '/umlm/b', 10)
+    other = rclpy.Context()  # Fast DDS refuses a second type for a topic in one participant
+    rclpy.init(context=other)
+    stranger = rclpy.create_node('stranger', context=other)
+    stranger.create_publisher(Float64, '/umlm/b', 10)
+
+    def values(status):
+        return {item.key: item.value for item in status.values}
+
+    assert rec.harness.spin_until(lambda: statuses and values(statuses[-1])[
+        'not_recorded'] == '/umlm/b' and values(statuses[-1]).get('recorded_/umlm/a') == '2',
+        timeout=5.0), [values(s) for s in statuses]
+    last = statuses[-1]
+    assert last.level == DiagnosticStatus.WARN and last.hardware_id == 'umlm'
+    assert values(last)['messages'] == '2' and values(last)['topics'] == '1'
+    assert values(last)['last_error'].startswith('not recording /umlm/b: it has several types')
+    assert values(last)['bag'] == str(rec.recorder.bag_path)
+    assert float(values(last)['rate_messages_Hz']) >= 0.0
+    stranger.destroy_node()
+    rclpy.try_shutdown(context=other)

@@ -112,3 +112,35 @@ def test_docs_list_every_parameter_and_topic_of_the_node():
     for key, value in vars(vehicle_arm_planner).items():
         if key.endswith('_TOPIC'):
             assert f'| `{value}` |' in section, value
+
+
+def test_diagnostics_count_targets_drops_refusals_and_plans(planner_harness):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    h = planner_harness
+    statuses = []
+    h.probe.create_subscription(DiagnosticArray, '/diagnostics', lambda array: statuses.extend(
+        s for s in array.status if s.name == 'vehicle_arm_planner: planner'), 10)
+
+    def values(status):
+        return {item.key: item.value for item in status.values}
+
+    h.publish(PoseStamped, '/umlm/target_pose', target(math.nan, 0.25))
+    assert h.spin_until(lambda: statuses and values(statuses[-1])['dropped_target_pose'] == '1')
+    assert statuses[-1].level == DiagnosticStatus.WARN
+    assert statuses[-1].message.startswith('dropped: position [nan, 0.0, 0.25]')
+    assert values(statuses[-1])['last_error'].startswith('target_pose: position [nan')
+    h.publish(PoseStamped, '/umlm/target_pose', target(3.5, 0.3))
+    assert h.spin_until(lambda: values(statuses[-1])['refused'] == '1')
+    assert 'vehicle_x' in values(statuses[-1])['last_error']
+    point = h.node.planner.grasp_point(math.radians(60.0), 0.0, 0.0958406259659)
+    h.publish(PoseStamped, '/umlm/target_pose', target(point[0], point[2]))
+    assert h.spin_until(lambda: values(statuses[-1])['plans'] == '1', timeout=10.0)
+    last = values(statuses[-1])
+    assert statuses[-1].level == DiagnosticStatus.OK and statuses[-1].message.startswith(
+        'planned: ')
+    assert last['received_target_pose'] == '3' and float(last['planning_time_s']) > 0.0
+    # Every second (steady clock) without a target too, with the rate over that second.
+    count = len(statuses)
+    assert h.spin_until(lambda: len(statuses) > count, timeout=3.0)
+    assert 'rate_target_pose_Hz' in values(statuses[-1])

@@ -32,11 +32,14 @@ import datetime
 import importlib
 import sys
 import threading
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -59,6 +62,7 @@ from umlm_ros.nodes.bag_storage import (
     jazzy_typestore,
 )
 from umlm_ros.nodes.errors import ConfigurationError
+from umlm_ros.nodes.health import DIAGNOSTICS_PERIOD_S, DIAGNOSTICS_TOPIC, status
 from umlm_ros.nodes.launching import run_nodes
 from umlm_ros.nodes.parameters import NodeParameter, RefusedChangesLogged, declare
 
@@ -216,6 +220,11 @@ class BagRecorder(RefusedChangesLogged, Node):
             f"every topic under {self._prefix() or '/'}, {', '.join(OUTSIDE_NAMESPACE)}"
         self.get_logger().info(f"recording {what} to {self.bag_path}")
         self.create_timer(self.config.discovery_period, self.discover)
+        self.last_error = ""
+        self._diagnostics_mark = (time.monotonic(), 0)  # wall s, messages recorded
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # ------------------------------------------------------------------ start-up
     def _read_parameters(self) -> BagRecorderConfig:
@@ -296,7 +305,8 @@ class BagRecorder(RefusedChangesLogged, Node):
 
     def _skip(self, topic: str, reason: str) -> None:
         self._skipped.add(topic)
-        self.get_logger().warning(f"not recording {topic}: {reason}")
+        self.last_error = f"not recording {topic}: {reason}"
+        self.get_logger().warning(self.last_error)
 
     def _subscribe(self, topic: str, types: Sequence[str]) -> None:
         if len(types) != 1:
@@ -346,13 +356,14 @@ class BagRecorder(RefusedChangesLogged, Node):
                     entry.qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
                     and offered.durability != DurabilityPolicy.TRANSIENT_LOCAL):
                 self._mismatch_warned.add(entry.name)
-                self.get_logger().warning(
+                self.last_error = (
                     f"{entry.name}: the publisher "
                     f"{info.node_namespace.rstrip('/')}/{info.node_name} "
                     f"offers {offered.reliability.name.lower()}, "
                     f"{offered.durability.name.lower()}; the recording subscribed "
                     f"{entry.qos.reliability.name.lower()}, "
                     f"{entry.qos.durability.name.lower()} and misses its messages")
+                self.get_logger().warning(self.last_error)
                 return
 
     # ------------------------------------------------------------------ messages
@@ -371,12 +382,54 @@ class BagRecorder(RefusedChangesLogged, Node):
     def _fail(self, error: BaseException) -> None:
         if self.failure is None:
             self.failure = error
+            self.last_error = f"recording failed: {error!r}"
             self.get_logger().fatal(f"recording to {self.bag_path} failed: {error!r}")
             self.context.try_shutdown()
 
     def counts(self) -> dict[str, int]:
         """Messages recorded per topic so far."""
         return {name: entry.count for name, entry in sorted(self.recorded.items())}
+
+    def diagnostics_status(self) -> DiagnosticStatus:
+        """Return the recording's health: topics, messages and their rate, the last error.
+
+        ERROR once writing failed, WARN while a topic is not recorded (several types, a type
+        rosbags lacks) or a publisher's QoS cannot reach the subscription, else OK. The rate
+        spans the time since the previous call.
+        """
+        counts = self.counts()
+        total = sum(counts.values())
+        now = time.monotonic()
+        then, before = self._diagnostics_mark
+        self._diagnostics_mark = (now, total)
+        rate = (total - before) / (now - then) if now > then else 0.0
+        if self.failure is not None:
+            level, message = DiagnosticStatus.ERROR, self.last_error
+        elif self._skipped or self._mismatch_warned:
+            level = DiagnosticStatus.WARN
+            missing = sorted(self._skipped | self._mismatch_warned)
+            message = f"recording {self.bag_path}; not all of {', '.join(missing)}"
+        else:
+            level, message = DiagnosticStatus.OK, f"recording {self.bag_path}"
+        values = {
+            "bag": str(self.bag_path),
+            "topics": str(len(counts)),
+            "messages": str(total),
+            "rate_messages_Hz": f"{rate:.2f}",
+            "not_recorded": " ".join(sorted(self._skipped)) or "none",
+            "last_error": self.last_error or "none",
+            **{f"recorded_{name}": str(count) for name, count in counts.items()},
+        }
+        return status(level, f"{NODE_NAME}: recording", message, values)
+
+    def publish_diagnostics(self) -> None:
+        """Publish :meth:`diagnostics_status` on /diagnostics (every second, steady clock)."""
+        try:
+            array = DiagnosticArray(status=[self.diagnostics_status()])
+            array.header.stamp = self.get_clock().now().to_msg()
+            self._diagnostics_pub.publish(array)
+        except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
+            self.get_logger().error(f"publishing the diagnostics failed: {error!r}")
 
     # ------------------------------------------------------------------ shutdown
     def close(self) -> None:

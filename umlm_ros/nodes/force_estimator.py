@@ -60,6 +60,7 @@ from umlm_ros.nodes.conversions import (
     wrench_stamped_message,
 )
 from umlm_ros.nodes.errors import CommandError, ConfigurationError, MeasurementError
+from umlm_ros.nodes.health import InputHealth
 from umlm_ros.nodes.launching import run_nodes
 from umlm_ros.nodes.parameters import (
     NodeParameter,
@@ -161,6 +162,7 @@ class ForceEstimator(RefusedChangesLogged, Node):
         kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
         super().__init__(NODE_NAME, **kwargs)
         self.rejected: collections.Counter[str] = collections.Counter()
+        self.health = InputHealth((JOINT_STATES_TOPIC, TARGET_POSE_TOPIC))
         self.estimates = 0
         self._warn = WarningThrottle(self.get_logger())
         try:
@@ -241,6 +243,7 @@ class ForceEstimator(RefusedChangesLogged, Node):
         except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
             reason = f"unreadable ({error!r})"
         self.rejected[topic] += 1
+        self.health.dropped(topic, reason)
         self._warn(topic, f"{topic} dropped: {reason}")
         return None
 
@@ -251,6 +254,7 @@ class ForceEstimator(RefusedChangesLogged, Node):
         return ObjectGeometry.from_pose(name, self.params.objects, position, quat_wxyz)
 
     def _on_target_pose(self, msg: PoseStamped) -> None:
+        self.health.received(TARGET_POSE_TOPIC)
         target = self._parse_or_drop(TARGET_POSE_TOPIC, self._read_target, msg)
         if target is not None:
             self.target = target
@@ -268,6 +272,7 @@ class ForceEstimator(RefusedChangesLogged, Node):
         return estimate
 
     def _on_joint_states(self, msg: JointState) -> None:
+        self.health.received(JOINT_STATES_TOPIC)
         estimate = self._parse_or_drop(JOINT_STATES_TOPIC, self._estimate, msg)
         if estimate is None:
             return
@@ -276,6 +281,7 @@ class ForceEstimator(RefusedChangesLogged, Node):
             self._publish(estimate, msg)
             self._diagnose(estimate, stamp)
         except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
+            self.health.error(f"publishing the estimate failed: {error!r}")
             self.get_logger().error(f"publishing the estimate failed: {error!r}")
             return
         self.estimates += 1
@@ -320,7 +326,7 @@ class ForceEstimator(RefusedChangesLogged, Node):
         }
         return _status(level, f"{NODE_NAME}: {SIDES[side]} finger", message, values)
 
-    def _estimator_status(self, estimate: ForceEstimate) -> DiagnosticStatus:
+    def _estimator_status(self, estimate: ForceEstimate, advance: bool) -> DiagnosticStatus:
         level, message = DiagnosticStatus.OK, self._contact_text()
         if self.options.contact_model == "object" and estimate.contact_model == "midpoint":
             level = DiagnosticStatus.WARN
@@ -334,18 +340,19 @@ class ForceEstimator(RefusedChangesLogged, Node):
             "motor_input_torque_Nm": "not observable" if motor is None else f"{motor:.4f}",
             "grasp_uniformity": f"{estimate.uniformity:.4f}",
             "estimates": str(self.estimates + 1),
-            **{f"dropped_{topic}": str(count) for topic, count in sorted(self.rejected.items())},
+            **self.health.values(advance=advance),
         }
         return _status(level, f"{NODE_NAME}: estimator", message, values)
 
     def _diagnose(self, estimate: ForceEstimate, stamp: int) -> None:
         """Publish /diagnostics when a status changes, else every ``diagnostics_period``."""
-        statuses = [self._estimator_status(estimate)] + [
-            self._finger_status(side, estimate, stamp) for side in (0, 1)]
-        key = tuple((status.level, status.message) for status in statuses)
         last = self._last_diagnostics
         period_ns = round(self.diagnostics_period * 1e9)
-        if last is not None and key == last[1] and 0 <= stamp - last[0] < period_ns:
+        periodic = last is None or not 0 <= stamp - last[0] < period_ns
+        statuses = [self._estimator_status(estimate, advance=periodic)] + [
+            self._finger_status(side, estimate, stamp) for side in (0, 1)]
+        key = tuple((status.level, status.message) for status in statuses)
+        if not periodic and key == last[1]:
             return
         array = DiagnosticArray()
         time_message(max(stamp, 0), array.header.stamp)

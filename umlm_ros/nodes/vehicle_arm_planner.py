@@ -13,9 +13,12 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -32,6 +35,12 @@ from umlm_ros.nodes.conversions import (
     vector_of,
 )
 from umlm_ros.nodes.errors import ConfigurationError
+from umlm_ros.nodes.health import (
+    DIAGNOSTICS_PERIOD_S,
+    DIAGNOSTICS_TOPIC,
+    InputHealth,
+    status,
+)
 from umlm_ros.nodes.launching import run_nodes
 from umlm_ros.nodes.parameters import (
     NodeParameter,
@@ -115,26 +124,64 @@ class VehicleArmPlannerNode(RefusedChangesLogged, Node):
             raise ConfigurationError(f"the planner cannot be built: {error}") from error
         self.rejected = 0
         self.refused = 0
+        self.plans = 0  # plan messages published
+        self.health = InputHealth((TARGET_TOPIC,))
+        self._last_status = ""
+        self._planning_s: float | None = None  # wall time of the last plan computed
         self.last_plan: Plan | None = None
         self._last_key: tuple[float, ...] | None = None
         self._plan_pub = self.create_publisher(JointState, PLAN_TOPIC, LATCHED_QOS)
         self._status_pub = self.create_publisher(String, STATUS_TOPIC, LATCHED_QOS)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self.create_subscription(PoseStamped, TARGET_TOPIC, self._on_target, TARGET_QOS)
+        self.create_timer(DIAGNOSTICS_PERIOD_S, lambda: self.publish_diagnostics(advance=True),
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._status(f"ready: object {self.object_name!r}, mode {self.mode}, lift_height "
                      f"{self.lift_height:g} m")
 
     # ------------------------------------------------------------------ helpers
 
     def _status(self, text: str) -> None:
+        self._last_status = text
         self._status_pub.publish(String(data=text))
 
     def _drop(self, reason: str) -> None:
         self.rejected += 1
+        self.health.dropped(TARGET_TOPIC, reason)
         self._warn("target", f"{TARGET_TOPIC} dropped: {reason}")
         self._status(f"dropped: {reason}")
 
+    def diagnostics_status(self, advance: bool = False) -> DiagnosticStatus:
+        """Return the planner's health: targets received, dropped, refused, plans, last error.
+
+        WARN while the last target was dropped or refused (the message is its status line).
+        """
+        last = self._last_status
+        level = DiagnosticStatus.WARN if last.startswith(("dropped", "refused")) else \
+            DiagnosticStatus.OK
+        values = {
+            **self.health.values(advance=advance),
+            "refused": str(self.refused),
+            "plans": str(self.plans),
+            "planning_time_s": "none" if self._planning_s is None else f"{self._planning_s:.3f}",
+        }
+        return status(level, f"{NODE_NAME}: planner", last, values)
+
+    def publish_diagnostics(self, advance: bool = False) -> None:
+        """Publish :meth:`diagnostics_status` (every second, steady clock, and per target)."""
+        array = DiagnosticArray(status=[self.diagnostics_status(advance)])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics_pub.publish(array)
+
     # ------------------------------------------------------------------ the target
     def _on_target(self, msg: PoseStamped) -> None:
+        self.health.received(TARGET_TOPIC)
+        try:
+            self._plan_target(msg)
+        finally:
+            self.publish_diagnostics()
+
+    def _plan_target(self, msg: PoseStamped) -> None:
         try:
             frame = msg.header.frame_id
             position = vector_of(msg.pose.position)
@@ -159,6 +206,7 @@ class VehicleArmPlannerNode(RefusedChangesLogged, Node):
             # The same target again: the same plan, at once (planning takes up to a second).
             self._publish(self.last_plan, stamp)
             return
+        started = time.perf_counter()
         try:
             grasp = (convex_form(self.shape, quat_wxyz / norm) if self.mode == "mechanism"
                      else None)
@@ -166,12 +214,14 @@ class VehicleArmPlannerNode(RefusedChangesLogged, Node):
                                      clearance=self.clearance)
         except PlanningError as error:
             self.refused += 1
+            self.health.error(f"target refused: {error}")
             self._warn("refused", f"target refused: {error}")
             self._status(f"refused: {error}")
             return
         except (ModelError, ValueError) as error:
             self._drop(str(error))
             return
+        self._planning_s = time.perf_counter() - started
         self._last_key, self.last_plan = key, plan
         self._publish(plan, stamp)
         deg = math.degrees
@@ -185,6 +235,7 @@ class VehicleArmPlannerNode(RefusedChangesLogged, Node):
             stamp_ns = self.get_clock().now().nanoseconds
         self._plan_pub.publish(plan_message(
             stamp_ns, [getattr(plan, name) for name in PLAN_NAMES]))
+        self.plans += 1
 
 
 def main(args: list[str] | None = None) -> int:
