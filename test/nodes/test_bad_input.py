@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import pytest
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, Twist, WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Log, ParameterType, ParameterValue
@@ -144,6 +144,7 @@ class Suite:
                                        self.diagnostics.append, DEEP)
         self.publishers = {}
         self.sent: dict[str, int] = {}
+        self.done: list[Case] = []  # the rows that passed, for the diagnostics' counts
         for node in self.nodes.values():
             executor = SingleThreadedExecutor(context=self.context)
             executor.add_node(node)
@@ -890,6 +891,7 @@ def test_bad_input_is_refused_with_a_warning_and_the_suite_goes_on(suite, case):
         assert_alive(suite, node, since_ns)
     if case.channel == 'topic':
         assert_recorded(suite, case.target)
+    suite.done.append(case)
 
 
 # ---------------------------------------------------------------------- mid-cycle
@@ -1032,6 +1034,59 @@ def test_a_refused_start_up_is_one_line_and_exit_code_2(startup_results, case):
     lines = stderr.strip().splitlines()
     assert len(lines) == 1 and case.named in lines[0], stderr
     assert 'Traceback' not in stderr + stdout
+
+
+# ---------------------------------------------------------------------- diagnostics
+def test_every_node_reports_its_health_on_diagnostics(suite):
+    """After the table: each node's status counts the bad input it dropped, and names the
+    last error."""
+    names = {'hardware_sim': 'hardware_sim: simulation',
+             'force_estimator': 'force_estimator: estimator',
+             'phase_manager': 'phase_manager: phase',
+             'vehicle_arm_planner': 'vehicle_arm_planner: planner',
+             'bag_recorder': 'bag_recorder: recording'}
+    start = len(suite.diagnostics)
+    latest = {}
+
+    def collect():
+        for array in suite.diagnostics[start:]:
+            for status in array.status:
+                if status.name in names.values():
+                    latest[status.name] = (status, {v.key: v.value for v in status.values})
+        return len(latest) == len(names)
+
+    assert suite.spin_until(collect, timeout=5.0), sorted(latest)
+
+    def rows(topic, node, fragment=''):
+        return sum(1 for case in suite.done if case.channel == 'topic' and case.target == topic
+                   and node in case.warns and any(fragment in f for f in case.warns[node]))
+
+    sim = latest[names['hardware_sim']][1]
+    assert sim['dropped_motor_command'] == str(rows(MC, 'hardware_sim', 'dropped')), sim
+    assert sim['dropped_cmd_vel'] == str(rows(CV, 'hardware_sim', 'dropped')), sim
+    assert int(sim['clamped_motor_command']) == rows(MC, 'hardware_sim', 'clamped'), sim
+    assert int(sim['clamped_cmd_vel']) == rows(CV, 'hardware_sim', 'clamped'), sim
+    assert sim['real_time_factor'] == '1' and sim['divergence_resets'] == '0'
+    assert sim['last_error'] != 'none' and float(sim['rate_published_Hz']) > 0.0
+    estimator = latest[names['force_estimator']][1]
+    assert estimator['dropped_joint_states'] == str(rows(JS, 'force_estimator')), estimator
+    assert estimator['dropped_target_pose'] == str(rows(TP, 'force_estimator')), estimator
+    assert float(estimator['rate_joint_states_Hz']) > 0.0 and estimator['last_error'] != 'none'
+    manager = latest[names['phase_manager']][1]
+    # (at least: a copy the estimator alone refuses may reach the manager a stamp late)
+    assert int(manager['dropped_joint_states']) >= rows(JS, 'phase_manager'), manager
+    assert manager['dropped_odom'] == str(rows(f'{NS}/odom', 'phase_manager')), manager
+    assert manager['dropped_plan'] == str(rows(f'{NS}/plan', 'phase_manager')), manager
+    assert manager['dropped_estimated_wrench'] == str(
+        rows(f'{NS}/estimated_wrench/left_2', 'phase_manager')), manager
+    planner = latest[names['vehicle_arm_planner']][1]
+    refused = rows(TP, 'vehicle_arm_planner', 'target refused')
+    assert planner['dropped_target_pose'] == str(rows(TP, 'vehicle_arm_planner') - refused), \
+        planner
+    assert planner['refused'] == str(refused), planner
+    recorder_status, recorder = latest[names['bag_recorder']]
+    assert recorder_status.level == DiagnosticStatus.OK and recorder['not_recorded'] == 'none'
+    assert int(recorder['messages']) > 0 and recorder['topics'] == str(len(TOPICS))
 
 
 # ---------------------------------------------------------------------- the bag
