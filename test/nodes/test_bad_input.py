@@ -790,7 +790,8 @@ CASES = [
                                         'above vehicle.travel_max = 2.5 m')},
          expect=planner_said('refused:', 'refused')),
     Case('target_off_the_arm_plane', 'vehicle_arm_planner', 'topic', TP, target(dy=0.2),
-         warns={'vehicle_arm_planner': ('target refused', '0.2')},
+         warns={'vehicle_arm_planner': ('target refused', 'target |y| = 0.2',
+                                        'above the finger clearance = 0.001 m')},
          expect=planner_said('refused:', 'refused')),
     # -- phase_manager: plan, odom, estimated_wrench ---------------------------------------
     Case('plan_theta0_nan', 'phase_manager', 'topic', f'{NS}/plan',

@@ -291,19 +291,21 @@ def test_diagnostics_give_the_counts_the_rate_and_what_is_not_recorded(recording
     other = rclpy.Context()  # Fast DDS refuses a second type for a topic in one participant
     rclpy.init(context=other)
     stranger = rclpy.create_node('stranger', context=other)
-    stranger.create_publisher(Float64, '/umlm/b', 10)
+    try:
+        stranger.create_publisher(Float64, '/umlm/b', 10)
 
-    def values(status):
-        return {item.key: item.value for item in status.values}
+        def values(status):
+            return {item.key: item.value for item in status.values}
 
-    assert rec.harness.spin_until(lambda: statuses and values(statuses[-1])[
-        'not_recorded'] == '/umlm/b' and values(statuses[-1]).get('recorded_/umlm/a') == '2',
-        timeout=5.0), [values(s) for s in statuses]
+        assert rec.harness.spin_until(lambda: statuses and values(statuses[-1])[
+            'not_recorded'] == '/umlm/b' and values(statuses[-1]).get('recorded_/umlm/a') == '2',
+            timeout=5.0), [values(s) for s in statuses]
+    finally:
+        stranger.destroy_node()
+        rclpy.try_shutdown(context=other)
     last = statuses[-1]
     assert last.level == DiagnosticStatus.WARN and last.hardware_id == 'umlm'
     assert values(last)['messages'] == '2' and values(last)['topics'] == '1'
     assert values(last)['last_error'].startswith('not recording /umlm/b: it has several types')
     assert values(last)['bag'] == str(rec.recorder.bag_path)
     assert float(values(last)['rate_messages_Hz']) >= 0.0
-    stranger.destroy_node()
-    rclpy.try_shutdown(context=other)

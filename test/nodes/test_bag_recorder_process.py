@@ -217,9 +217,10 @@ def test_a_killed_recording_keeps_its_complete_chunks_and_is_recovered(ros_conte
         channel = scan.channels[channel_id]
         msg = STORE.deserialize_cdr(data, channel.msgtype)
         stamps.setdefault(channel.topic, []).append(stamp_ns(channel, msg))
-    assert sorted(stamps) == sorted(SIM_TOPICS)
-    for topic, values in stamps.items():
-        assert_every_period(values, 10**7, topic)
+    # The simulator's topics, and /diagnostics (hardware_sim's and the recorder's own health).
+    assert sorted(stamps) == sorted(SIM_TOPICS + ['/diagnostics'])
+    for topic in SIM_TOPICS:
+        assert_every_period(stamps[topic], 10**7, topic)
     # What the kill lost: at most the chunk in memory, seconds at these rates.
     rate = mcap.stat().st_size / ((stamps['/clock'][-1] - stamps['/clock'][0]) / 1e9)
     lost_s = (killed_at - stamps['/umlm/joint_states'][-1]) / 1e9
