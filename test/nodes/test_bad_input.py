@@ -3,8 +3,10 @@
 The whole suite runs once for the module, as ``bringup --record`` composes it: hardware_sim,
 vehicle_arm_planner, force_estimator, phase_manager and bag_recorder on one fresh context, each
 on an executor and a thread of its own; a probe node on the test's thread sends the bad input
-and listens. Each row of :data:`CASES` sends one bad message, parameter change or request and
-asserts
+and listens. The suite has a namespace of its own (no cross-talk with another session on this
+host), hardware_sim publishes at 25 Hz at real_time_factor 1, and the phase manager waits for
+``start`` (so that the planner's liveness checks start no cycle). Each row of :data:`CASES`
+sends one bad message, parameter change or request and asserts
 
 - the warning: a line on ``/rosout`` from each node named in the row, at level WARN, that
   names the field and the value (what an operator reads; the nodes' throttles are opened for
@@ -14,6 +16,9 @@ asserts
 - nothing lost from the bag: the recorder has every message the probe saw on the case's
   topic, and at the end (:func:`test_the_bag_holds_every_message_of_the_run`) the bag holds
   exactly the messages the probe received on every recorded topic, the bad ones included.
+
+After the table: a target mid-cycle (its plan ignored with a log line, no jump), every node's
+/diagnostics counting what the table sent it, and the bag.
 
 Start-up cases (a refused parameter or params file) run the executable as a process: exit
 code 2 and one line that names it, no traceback. ``test_hardware_sim_process.py`` covers the
@@ -68,7 +73,7 @@ PUBLISH_RATE = 25.0  # Hz of sim time: hardware_sim's rate here, a quarter of it
 PERIOD_NS = round(1e9 / PUBLISH_RATE)
 WAIT_S = 15.0  # the most a case waits for anything (a loaded 2-core machine)
 MARK = 'bad_input'  # header.frame_id of the probe's bad messages (where the type has one)
-WARN = int.from_bytes(Log.WARN, 'little') if isinstance(Log.WARN, bytes) else int(Log.WARN)
+WARN = Log.WARN  # 30, rcl_interfaces/Log's level
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -169,12 +174,6 @@ class Suite:
             executor.spin()
         except Exception:  # noqa: BLE001 - the context shut down under it
             pass
-
-    def __getattr__(self, name):
-        nodes = self.__dict__.get('nodes', {})
-        if name in nodes:
-            return nodes[name]
-        raise AttributeError(name)
 
     @property
     def sim(self) -> HardwareSim:

@@ -280,19 +280,30 @@ def test_a_later_publisher_the_subscription_cannot_match_gets_a_warning(recordin
 
 
 def test_diagnostics_give_the_counts_the_rate_and_what_is_not_recorded(recording):
-    rec = recording(topics=['a', 'b'])
-    statuses = []
-    rec.probe.create_subscription(DiagnosticArray, '/diagnostics', lambda array: statuses.extend(
-        s for s in array.status if s.name == 'bag_recorder: recording'), 10)
-    rec.publish(String, '/umlm/a', strings('a0', 'a1'))
-    # /umlm/b with two types: not recorded, one warning, and WARN on /diagnostics.
+    import time
+
     from std_msgs.msg import Float64
-    rec.probe.create_publisher(String, '/umlm/b', 10)
+
     other = rclpy.Context()  # Fast DDS refuses a second type for a topic in one participant
     rclpy.init(context=other)
     stranger = rclpy.create_node('stranger', context=other)
-    try:
+
+    def two_types_first(probe):
+        # /umlm/b with two types before the recorder looks: not recorded, one warning, WARN.
+        probe.create_publisher(String, '/umlm/b', 10)
         stranger.create_publisher(Float64, '/umlm/b', 10)
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline and len(
+                dict(probe.get_topic_names_and_types()).get('/umlm/b', [])) < 2:
+            time.sleep(0.01)
+
+    try:
+        rec = recording(before=two_types_first, topics=['a', 'b'])
+        statuses = []
+        rec.probe.create_subscription(
+            DiagnosticArray, '/diagnostics', lambda array: statuses.extend(
+                s for s in array.status if s.name == 'bag_recorder: recording'), 10)
+        rec.publish(String, '/umlm/a', strings('a0', 'a1'))
 
         def values(status):
             return {item.key: item.value for item in status.values}
