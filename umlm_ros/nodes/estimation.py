@@ -33,6 +33,7 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from sensor_msgs.msg import JointState
 
+from umlm_ros.model.errors import MeasurementError
 from umlm_ros.model.estimator import (
     JOINT_NAMES,
     PHALANX_FRAMES,
@@ -170,11 +171,19 @@ class StampedEstimator:
         ------
         MeasurementError
             For a message the estimator cannot use (names, lengths, non-finite values,
-            angles or travel out of range); the model's state is unchanged then.
+            angles or travel out of range, a stamp before the last estimate's); the model's
+            state is unchanged then.
         """
         stamp = stamp_ns_of(msg.header.stamp)
         fields = joint_state_by_name(msg, JOINT_NAMES)
         sample = JointSample.from_joints(fields["position"], fields["effort"])
+        last = self._last_estimate
+        if last is not None and stamp < last[0]:
+            # Stamped before the estimate already made: a stale or foreign message (checked
+            # after the fields, so that a message bad in itself is dropped for what is wrong
+            # in it, and before the model, whose state it would change).
+            raise MeasurementError(f"joint_states stamp {stamp / 1e9:.4f} s goes back from "
+                                   f"{last[0] / 1e9:.4f} s")
         target = self.target_for(stamp)
         estimate = self.estimator.estimate(sample, None if target is None else target.geometry)
         force, torque = self.estimator.wrenches(estimate)

@@ -55,9 +55,11 @@ from umlm_ros.model.estimator import (
 from umlm_ros.nodes.conversions import time_message
 from umlm_ros.nodes.errors import CommandError, ConfigurationError, MeasurementError
 from umlm_ros.nodes.estimation import StampedEstimate, StampedEstimator
+from umlm_ros.nodes.health import InputHealth
 from umlm_ros.nodes.launching import run_nodes
 from umlm_ros.nodes.parameters import (
     NodeParameter,
+    RefusedChangesLogged,
     declare,
     declare_umlm_parameters,
 )
@@ -167,7 +169,7 @@ _SOURCE_TEXT = {
 }
 
 
-class ForceEstimator(Node):
+class ForceEstimator(RefusedChangesLogged, Node):
     """Contact forces of both fingers from ``joint_states`` (and ``target_pose``).
 
     Parameters
@@ -186,6 +188,7 @@ class ForceEstimator(Node):
         kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
         super().__init__(NODE_NAME, **kwargs)
         self.rejected: collections.Counter[str] = collections.Counter()
+        self.health = InputHealth((JOINT_STATES_TOPIC, TARGET_POSE_TOPIC))
         self.estimates = 0
         self._warn = WarningThrottle(self.get_logger())
         try:
@@ -264,6 +267,7 @@ class ForceEstimator(Node):
         except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
             reason = f"unreadable ({error!r})"
         self.rejected[topic] += 1
+        self.health.dropped(topic, reason)
         self._warn(topic, f"{topic} dropped: {reason}")
         return None
 
@@ -272,6 +276,7 @@ class ForceEstimator(Node):
         return self.stamped.read_target(msg)
 
     def _on_target_pose(self, msg: PoseStamped) -> None:
+        self.health.received(TARGET_POSE_TOPIC)
         self._parse_or_drop(TARGET_POSE_TOPIC, self.stamped.add_target, msg)
 
     def _take_targets(self) -> None:
@@ -297,6 +302,7 @@ class ForceEstimator(Node):
 
     def _on_joint_states(self, msg: JointState) -> None:
         self._take_targets()
+        self.health.received(JOINT_STATES_TOPIC)
         result = self._parse_or_drop(JOINT_STATES_TOPIC, self.stamped.estimate, msg)
         if result is None:
             return
@@ -304,6 +310,7 @@ class ForceEstimator(Node):
             self._publish(result)
             self._diagnose(result.estimate, result.stamp_ns)
         except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
+            self.health.error(f"publishing the estimate failed: {error!r}")
             self.get_logger().error(f"publishing the estimate failed: {error!r}")
             return
         self.estimates += 1
@@ -345,7 +352,7 @@ class ForceEstimator(Node):
         }
         return _status(level, f"{NODE_NAME}: {SIDES[side]} finger", message, values)
 
-    def _estimator_status(self, estimate: ForceEstimate) -> DiagnosticStatus:
+    def _estimator_status(self, estimate: ForceEstimate, advance: bool) -> DiagnosticStatus:
         level, message = DiagnosticStatus.OK, self._contact_text()
         if self.options.contact_model == "object" and estimate.contact_model == "midpoint":
             level = DiagnosticStatus.WARN
@@ -364,18 +371,19 @@ class ForceEstimator(Node):
             "grasp_uniformity": f"{estimate.uniformity:.4f}",
             "estimates": str(self.estimates + 1),
             f"late_{TARGET_POSE_TOPIC}": str(self.stamped.late_targets),
-            **{f"dropped_{topic}": str(count) for topic, count in sorted(self.rejected.items())},
+            **self.health.values(advance=advance),
         }
         return _status(level, f"{NODE_NAME}: estimator", message, values)
 
     def _diagnose(self, estimate: ForceEstimate, stamp: int) -> None:
         """Publish /diagnostics when a status changes, else every ``diagnostics_period``."""
-        statuses = [self._estimator_status(estimate)] + [
-            self._finger_status(side, estimate, stamp) for side in (0, 1)]
-        key = tuple((status.level, status.message) for status in statuses)
         last = self._last_diagnostics
         period_ns = round(self.diagnostics_period * 1e9)
-        if last is not None and key == last[1] and 0 <= stamp - last[0] < period_ns:
+        periodic = last is None or not 0 <= stamp - last[0] < period_ns
+        statuses = [self._estimator_status(estimate, advance=periodic)] + [
+            self._finger_status(side, estimate, stamp) for side in (0, 1)]
+        key = tuple((status.level, status.message) for status in statuses)
+        if not periodic and key == last[1]:
             return
         array = DiagnosticArray()
         time_message(max(stamp, 0), array.header.stamp)
