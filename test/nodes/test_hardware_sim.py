@@ -561,7 +561,7 @@ def test_docs_list_every_parameter_topic_and_service_of_the_node(documented_para
     assert documented_parameters('hardware_sim') == {*PARAMETERS, 'gripper_group'}
     names = [value for key, value in vars(hardware_sim).items()
              if key.endswith(('_TOPIC', '_SERVICE'))]
-    assert len(names) == 10
+    assert len(names) == 11
     for name in names:
         shown = name.replace('{name}', '{left,right}_{1,2,3}')
         assert f'| `{shown}` |' in section, name
