@@ -26,6 +26,7 @@ CONSOLE_SCRIPTS = [
     'loading_cycle = umlm_ros.tools.loading_cycle:main',
     'bag_recorder = umlm_ros.nodes.bag_recorder:main',
     'bag_recover = umlm_ros.tools.bag_recover:main',
+    'plot_bag = umlm_ros.tools.plot_bag:main',
 ]
 
 setup(
