@@ -27,6 +27,8 @@ def test_optimizer_writes_a_loadable_group_a_table_and_a_plot(tmp_path, capsys):
     params = load_parameters([default_config_path(), path], gripper_group="pso_robust")
     UMLMKinematics(params)  # the written group assembles
     assert (tmp_path / "pso_robust_convergence.png").read_bytes()[:4] == b"\x89PNG"
+    # Two restarts: the solution sets too (Fig. 13), a line per run over the seven variables.
+    assert (tmp_path / "pso_robust_solutions.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def test_optimizer_paper_objective_and_group_name(tmp_path, capsys):
@@ -37,7 +39,16 @@ def test_optimizer_paper_objective_and_group_name(tmp_path, capsys):
     assert code == 0
     assert (tmp_path / "mine.yaml").is_file()
     assert not (tmp_path / "mine_convergence.png").exists()
+    assert not (tmp_path / "mine_solutions.png").exists()
     assert "objective paper" in capsys.readouterr().out
+
+
+def test_optimizer_one_run_has_no_solution_set_plot(tmp_path):
+    code = optimize_gripper.main([
+        "--particles", "20", "--max-iter", "3", "--output-dir", str(tmp_path), "--quiet"])
+    assert code == 0
+    assert (tmp_path / "pso_robust_convergence.png").is_file()
+    assert not (tmp_path / "pso_robust_solutions.png").exists()
 
 
 @pytest.mark.parametrize("argument", [["--particles", "1"], ["--restarts", "0"]])

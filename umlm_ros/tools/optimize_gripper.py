@@ -5,7 +5,8 @@ runs ``--restarts`` independent swarms on the chosen objective (``robust`` by de
 ``paper``), prints the best and the worst run's groups beside the paper's groups A and B under
 every objective, writes the best group as a ROS 2 params file that adds it to
 ``gripper_groups`` (load it after config/umlm.yaml and select it with ``gripper_group``), and
-plots the convergence of every run (cf. the paper's Fig. 13).
+plots the convergence of every run and, with several restarts, the final design of every run
+(the solution sets; both cf. the paper's Fig. 13).
 """
 
 from __future__ import annotations
@@ -59,7 +60,7 @@ def _parser() -> argparse.ArgumentParser:
                         help="name of the written group (default: pso_<objective>)")
     parser.add_argument("--output-dir", type=Path, default=Path("build/optimize_gripper"),
                         help="where the YAML and PNG go")
-    parser.add_argument("--no-plot", action="store_true", help="skip the convergence PNG")
+    parser.add_argument("--no-plot", action="store_true", help="skip the PNGs")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
 
@@ -178,6 +179,56 @@ def plot_convergence(path: Path, runs: list[Run], objective: str) -> None:
     plt.close(fig)
 
 
+def plot_solutions(path: Path, runs: list[Run], objective: str,
+                   references: dict[str, np.ndarray]) -> None:
+    """Plot the final design of every run, each variable within its bounds (cf. Fig. 13).
+
+    One line per run across the seven design variables, each scaled to [0, 1] between the
+    paper's bounds and coloured by the run's objective value; ``references`` (groups A, B) are
+    drawn over them.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm, Normalize
+
+    lower, upper = BOUNDS
+    x = np.stack([run.result.x for run in runs])
+    values = np.array([max(run.result.fun, 1e-16) for run in runs])
+    scaled = (x - lower) / (upper - lower)
+    order = np.argsort(values)[::-1]  # the best drawn last, on top
+    positions = np.arange(len(DESIGN_NAMES))
+    fig, axis = plt.subplots(figsize=(8, 4.8))
+    low, high = float(values.min()), float(values.max())
+    # Coloured only where the values differ: every robust run may end on the same design.
+    norm = (LogNorm(low, high) if high > 10.0 * low else
+            Normalize(low, high) if high > low * (1.0 + 1e-3) else None)
+    cmap = plt.get_cmap("viridis")
+    for index in order:
+        colour = cmap(norm(values[index])) if norm is not None else cmap(0.5)
+        axis.plot(positions, scaled[index], color=colour, alpha=0.6, linewidth=0.8,
+                  marker="o", markersize=2.5)
+    for (name, design), style in zip(references.items(), ("--", ":"), strict=False):
+        axis.plot(positions, (design - lower) / (upper - lower), color="black",
+                  linestyle=style, linewidth=1.6, label=f"group {name}")
+    if norm is not None:
+        mappable = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+        fig.colorbar(mappable, ax=axis, label=f"{objective} objective of the run")
+    axis.set_xticks(positions, [f"{name}\n[{lo / f:g}, {hi / f:g}]" for name, lo, hi, f in
+                                zip(DESIGN_NAMES, lower, upper, PAPER_UNIT_FACTOR,
+                                    strict=True)], fontsize=8)
+    axis.set_ylim(-0.05, 1.05)
+    axis.set_ylabel("position within the bounds")
+    axis.set_title(f"Final designs of {len(runs)} particle-swarm runs (cf. paper Fig. 13): "
+                   f"{objective} objective {low:.4g} to {high:.4g}", fontsize=10)
+    axis.grid(alpha=0.3)
+    axis.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
 def main(args: Sequence[str] | None = None) -> int:
     """Run the optimiser; return the process exit code (2 on bad input)."""
     options = _parser().parse_args(args)
@@ -228,6 +279,11 @@ def main(args: Sequence[str] | None = None) -> int:
         png_path = options.output_dir / f"{name}_convergence.png"
         plot_convergence(png_path, runs, options.objective)
         print(f"wrote {png_path}")
+        if len(runs) > 1:
+            png_path = options.output_dir / f"{name}_solutions.png"
+            plot_solutions(png_path, runs, options.objective,
+                           {key: designs[key] for key in ("A", "B")})
+            print(f"wrote {png_path}")
     return 0
 
 
