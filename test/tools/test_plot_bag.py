@@ -128,8 +128,8 @@ def test_plan_vehicle_and_uniformity_series(series_b):
 def _png(path):
     assert path.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     image = matplotlib.image.imread(path)
-    assert path.stat().st_size > 20_000
-    assert float(np.std(image[..., :3])) > 0.05  # drawn, not blank
+    # Drawn: the shaded phases and the curves cover much of it (empty axes: about 2 %).
+    assert np.mean(np.any(image[..., :3] < 0.95, axis=-1)) > 0.2
     return image
 
 

@@ -37,6 +37,7 @@ from umlm_ros.model.gripper_design import (
     robust_score,
 )
 from umlm_ros.model.pso import Generation, PSOResult, minimize
+from umlm_ros.tools.figures import save_png
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -175,7 +176,7 @@ def plot_convergence(path: Path, runs: list[Run], objective: str) -> None:
     if len(runs) <= 10:
         axis.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_png(fig, path)
     plt.close(fig)
 
 
@@ -207,8 +208,8 @@ def plot_solutions(path: Path, runs: list[Run], objective: str,
     cmap = plt.get_cmap("viridis")
     for index in order:
         colour = cmap(norm(values[index])) if norm is not None else cmap(0.5)
-        axis.plot(positions, scaled[index], color=colour, alpha=0.6, linewidth=0.8,
-                  marker="o", markersize=2.5)
+        axis.plot(positions, scaled[index], color=colour, linewidth=0.6, marker="o",
+                  markersize=2.0)
     for (name, design), style in zip(references.items(), ("--", ":"), strict=False):
         axis.plot(positions, (design - lower) / (upper - lower), color="black",
                   linestyle=style, linewidth=1.6, label=f"group {name}")
@@ -225,7 +226,7 @@ def plot_solutions(path: Path, runs: list[Run], objective: str,
     axis.grid(alpha=0.3)
     axis.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    save_png(fig, path)
     plt.close(fig)
 
 

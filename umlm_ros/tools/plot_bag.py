@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from umlm_ros.model.estimator import grasp_uniformity
+from umlm_ros.tools.figures import save_png
 
 NS_PER_S = 1_000_000_000
 SIDES = ("left", "right")
@@ -64,6 +65,8 @@ REQUIRED_TOPICS: tuple[str, ...] = (
     *(SIMULATED + name for name in PHALANX_NAMES),
 )
 """Topics :func:`read_bag` needs, each with at least one message."""
+PLOTTED_JOINTS = ("theta1", "theta0", "theta4", "slider")
+"""The ``joint_states`` names :func:`read_bag` needs (those of Fig. 3b)."""
 
 TOUCHING_N = 1.0
 """A simulated pressing force above this counts as a contact for the simulated uniformity, N."""
@@ -72,8 +75,6 @@ FIGURE_NAMES: tuple[str, ...] = (
     "fig3b_bag.png", "forces_one_finger.png", "forces_both_fingers.png", "vehicle_x.png",
     "grasp_uniformity.png")
 """The PNGs :func:`main` writes, in ``--output-dir``."""
-
-DPI = 100
 
 
 class BagReadError(Exception):
@@ -227,8 +228,9 @@ def read_bag(bag: Path | str) -> CycleSeries:
     Raises
     ------
     BagReadError
-        If the bag cannot be read, lacks one of :data:`REQUIRED_TOPICS` or holds a message
-        that does not decode as the suite's (a ``plan`` with other names).
+        If the bag cannot be read, lacks one of :data:`REQUIRED_TOPICS` or one of
+        :data:`PLOTTED_JOINTS`, or holds a message that does not decode as the suite's (a
+        ``plan`` with other names).
     """
     from umlm_ros.nodes.conversions import plan_values
     from umlm_ros.nodes.errors import CommandError
@@ -252,6 +254,9 @@ def read_bag(bag: Path | str) -> CycleSeries:
                           if list(m.name) == names])
     if positions.shape[0] != len(joint_msgs):
         raise BagReadError(f"{bag}: {JOINT_STATES} changes its names during the recording")
+    absent = [name for name in PLOTTED_JOINTS if name not in names]
+    if absent:
+        raise BagReadError(f"{bag}: {JOINT_STATES} lacks {', '.join(absent)}")
     joints = {name: Series(joint_time, positions[:, index])
               for index, name in enumerate(names)}
 
@@ -273,11 +278,11 @@ def read_bag(bag: Path | str) -> CycleSeries:
     estimated, simulated, normals = {}, {}, {}
     for name in PHALANX_NAMES:
         est_time, est_force = _wrench_forces(messages[ESTIMATED + name])
-        sim_time_s, sim_force = _wrench_forces(messages[SIMULATED + name])
-        normal = _inward_normal(est_force, sim_force)
+        truth_time, truth_force = _wrench_forces(messages[SIMULATED + name])
+        normal = _inward_normal(est_force, truth_force)
         normals[name] = normal
         estimated[name] = Series(est_time, -est_force @ normal)
-        simulated[name] = Series(sim_time_s, -sim_force @ normal)
+        simulated[name] = Series(truth_time, -truth_force @ normal)
 
     uniformity = Series(sim_time([t for t, _ in messages[UNIFORMITY]]),
                         np.array([float(m.data) for _, m in messages[UNIFORMITY]]))
@@ -326,7 +331,7 @@ def _save(fig: object, path: Path, legend_from: object = None, ncol: int = 6) ->
         handles, labels = legend_from.get_legend_handles_labels()
         fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8, frameon=False)
         fig.tight_layout(rect=(0.0, 0.07 * 4.0 / fig.get_figheight(), 1.0, 1.0))
-    fig.savefig(path, dpi=DPI)
+    save_png(fig, path)
 
 
 def plot_fig3b(path: Path, cycles: Sequence[tuple[str, CycleSeries]]) -> None:
@@ -373,10 +378,27 @@ def grasp_window(cycle: CycleSeries, margin: float = 1.0) -> tuple[float, float]
             min(last, max(ends) + margin) if ends else last)
 
 
-def _headroom(axis: object, factor: float = 1.45) -> None:
-    """Room above the curves for the legend and the phase names."""
-    low, high = axis.get_ylim()
-    axis.set_ylim(low, low + (high - low) * factor)
+def force_range(cycles: Sequence[tuple[str, CycleSeries]], names: Sequence[str]) -> float:
+    """Return the top of the force axis, N: the largest simulated force or estimate's P99.
+
+    Over the grasp windows of ``cycles`` and the phalanges ``names``. A brief excursion of the
+    estimate (group A losing the cylinder: about 650 N for a few samples, against 50 N
+    simulated) would otherwise flatten every other curve; it is cut off.
+    """
+    top = 1.0
+    for _, cycle in cycles:
+        start, end = grasp_window(cycle)
+        for name in names:
+            for series, reach in ((cycle.simulated[name], 100.0), (cycle.estimated[name], 99.0)):
+                inside = series.values[(series.time >= start) & (series.time <= end)]
+                if inside.size:
+                    top = max(top, float(np.nanpercentile(inside, reach)))
+    return top
+
+
+def _force_axis(axis: object, top: float) -> None:
+    """Force limits from 0 to ``top`` with room above the curves for the phase names."""
+    axis.set_ylim(-0.03 * top, 1.15 * top)
 
 
 def plot_forces_one_finger(path: Path, cycles: Sequence[tuple[str, CycleSeries]]) -> None:
@@ -393,8 +415,8 @@ def plot_forces_one_finger(path: Path, cycles: Sequence[tuple[str, CycleSeries]]
         axis.set_title(f"{label}: left finger (cf. Figs. 16, 18)")
         axis.set_xlabel("simulation time [s]")
         axis.grid(alpha=0.3)
-    _headroom(axes[0, 0], 1.15)  # the rows share y: once a row
-    axes[0, 0].set_ylabel("pressing force [N]")
+    _force_axis(axes[0, 0], force_range(cycles, [f"left_{i}" for i in (1, 2, 3)]))
+    axes[0, 0].set_ylabel("pressing force [N]")  # the rows share y: set once a row
     _save(fig, path, legend_from=axes[0, 0])
     plt.close(fig)
 
@@ -417,7 +439,7 @@ def plot_forces_both_fingers(path: Path, cycles: Sequence[tuple[str, CycleSeries
                            fontsize=9)
         axes[2, column].set_xlabel("simulation time [s]")
     for row in range(3):
-        _headroom(axes[row, 0], 1.15)
+        _force_axis(axes[row, 0], force_range(cycles, [f"{side}_{row + 1}" for side in SIDES]))
         axes[row, 0].set_ylabel(f"pressing force {row + 1} [N]")
     fig.suptitle("Contact forces of bilateral knuckles (cf. Figs. 17, 19)", fontsize=10)
     _save(fig, path, legend_from=axes[0, 0], ncol=4)
