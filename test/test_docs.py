@@ -293,3 +293,10 @@ def test_the_qos_table_lists_every_topic_of_every_node():
             if key.endswith("_TOPIC"):
                 shown = value.replace("{name}", "{left,right}_{1,2,3}")
                 assert f"| `{shown}` |" in table, (module.__name__, value)
+
+
+def test_every_image_the_readme_shows_is_in_the_repository():
+    images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", (ROOT / "README.md").read_text())
+    assert "docs/figures/sphere/forces_one_finger.png" in images
+    for image in images:
+        assert (ROOT / image).is_file(), image
