@@ -18,8 +18,14 @@ bag, side by side. The bag does not record the gripper group (no parameter event
 the metadata), so the columns are titled with ``--labels`` (default: the bag directories' names).
 
 **Time** is simulation time, s: the header stamps of ``joint_states``, the wrenches and
-``odom``. ``phase`` and ``grasp_uniformity`` have no stamp: their bag time (reception) is mapped
-to simulation time through ``/clock`` (its bag times against its values).
+``odom``. ``phase`` has no stamp: its bag time (reception) is mapped to simulation time through
+the force estimator's ``/diagnostics``, whose stamps are those of the joint states they describe
+(about one a simulated second and at every change). Not through ``/clock`` or the joint states:
+under load the recorder falls behind on those 100 Hz topics while a rare ``phase`` message gets
+through at once, so their bag times lag (a RELEASE drawn 1.4 s early was measured).
+``grasp_uniformity`` (no stamp either) comes right after the six estimated wrenches of each
+estimate: it is aligned with them in sequence, at the offset where its values equal the
+uniformity of the estimated forces.
 
 **Pressing force** of a phalanx is the force along its inward normal, ``-F . n`` (N,
 docs/interfaces.md: a wrench's force is minus the pressing force times the inward normal). The
@@ -41,7 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
-from umlm_ros.model.estimator import grasp_uniformity
+from umlm_ros.model.estimator import FORCE_EPSILON, grasp_uniformity
 from umlm_ros.tools.figures import save_png
 
 NS_PER_S = 1_000_000_000
@@ -56,17 +62,23 @@ PHASE = "/umlm/phase"
 PLAN = "/umlm/plan"
 UNIFORMITY = "/umlm/grasp_uniformity"
 ODOM = "/umlm/odom"
-CLOCK = "/clock"
+DIAGNOSTICS = "/diagnostics"
+ESTIMATOR_STATUS = "force_estimator: "
+"""The force estimator's /diagnostics statuses start with this; they carry sim-time stamps."""
 ESTIMATED = "/umlm/estimated_wrench/"
 SIMULATED = "/umlm/sim/contact_wrench/"
 REQUIRED_TOPICS: tuple[str, ...] = (
-    JOINT_STATES, PHASE, PLAN, UNIFORMITY, ODOM, CLOCK,
+    JOINT_STATES, PHASE, PLAN, UNIFORMITY, ODOM, DIAGNOSTICS,
     *(ESTIMATED + name for name in PHALANX_NAMES),
     *(SIMULATED + name for name in PHALANX_NAMES),
 )
 """Topics :func:`read_bag` needs, each with at least one message."""
 PLOTTED_JOINTS = ("theta1", "theta0", "theta4", "slider")
 """The ``joint_states`` names :func:`read_bag` needs (those of Fig. 3b)."""
+
+MATCHED_UNIFORMITY = 0.99
+"""Least fraction of ``grasp_uniformity`` messages that must equal the uniformity of the
+estimated forces they are aligned with (else the bag is refused)."""
 
 TOUCHING_N = 1.0
 """A simulated pressing force above this counts as a contact for the simulated uniformity, N."""
@@ -201,14 +213,43 @@ def _inward_normal(estimated: np.ndarray, simulated: np.ndarray) -> np.ndarray:
 
 def _simulated_uniformity(simulated: dict[str, Series]) -> Series:
     """:func:`grasp_uniformity` of the simulated forces at the stamps every phalanx has."""
-    common = simulated[PHALANX_NAMES[0]].time
-    for name in PHALANX_NAMES[1:]:
-        common = np.intersect1d(common, simulated[name].time)
-    forces = np.stack([
-        simulated[name].values[np.searchsorted(simulated[name].time, common)]
-        for name in PHALANX_NAMES], axis=1)
+    common, forces = _common_forces(simulated)
     values = np.array([grasp_uniformity(row[row > TOUCHING_N]) for row in forces])
     return Series(common, values)
+
+
+def _common_forces(series: dict[str, Series]) -> tuple[np.ndarray, np.ndarray]:
+    """Return the stamps every phalanx has and the (n, 6) forces there."""
+    common = series[PHALANX_NAMES[0]].time
+    for name in PHALANX_NAMES[1:]:
+        common = np.intersect1d(common, series[name].time)
+    forces = np.stack([series[name].values[np.searchsorted(series[name].time, common)]
+                       for name in PHALANX_NAMES], axis=1)
+    return common, forces
+
+
+def _aligned_uniformity(bag: Path, recorded: np.ndarray,
+                        estimated: dict[str, Series]) -> Series:
+    """Stamp each ``grasp_uniformity`` with the estimate it follows, matched by value."""
+    stamps, forces = _common_forces(estimated)
+    expected = np.array([grasp_uniformity(row[row > FORCE_EPSILON]) for row in forces])
+    best_offset, best_match = 0, -1.0
+    for offset in range(-len(recorded) + 1, len(expected)):  # expected[i + offset] ~ recorded[i]
+        low, high = max(0, -offset), min(len(recorded), len(expected) - offset)
+        if high - low < max(10, len(recorded) // 2):
+            continue
+        ours, theirs = expected[low + offset:high + offset], recorded[low:high]
+        same = np.isclose(ours, theirs, rtol=1e-9, atol=1e-12) | (np.isnan(ours)
+                                                                 & np.isnan(theirs))
+        if same.mean() > best_match:
+            best_offset, best_match = offset, float(same.mean())
+    if best_match < MATCHED_UNIFORMITY:
+        raise BagReadError(
+            f"{bag}: {UNIFORMITY} does not follow the estimated wrenches (at best "
+            f"{100 * max(best_match, 0.0):.0f} % of its values are the estimates' uniformity)")
+    low = max(0, -best_offset)
+    high = min(len(recorded), len(stamps) - best_offset)
+    return Series(stamps[low + best_offset:high + best_offset], recorded[low:high])
 
 
 def read_bag(bag: Path | str) -> CycleSeries:
@@ -238,14 +279,17 @@ def read_bag(bag: Path | str) -> CycleSeries:
     bag = Path(bag)
     messages = _collect(bag)
 
-    clock_bag = np.array([t for t, _ in messages[CLOCK]], dtype=np.int64)
-    clock_sim = np.array([int(m.clock.sec) * NS_PER_S + int(m.clock.nanosec)
-                          for _, m in messages[CLOCK]], dtype=np.int64)
+    pairs = [(t, _stamp_s(m.header)) for t, m in messages[DIAGNOSTICS]
+             if any(status.name.startswith(ESTIMATOR_STATUS) for status in m.status)]
+    if len(pairs) < 2:
+        raise BagReadError(f"{bag}: {DIAGNOSTICS} has {len(pairs)} status(es) of the force "
+                           "estimator, which time the phases; at least 2 are needed")
+    pair_bag = np.array([t for t, _ in pairs], dtype=float)
+    pair_sim = np.array([stamp for _, stamp in pairs])
 
     def sim_time(bag_times_ns: Sequence[int]) -> np.ndarray:
-        """Bag (reception) times to simulation times through /clock, s."""
-        return np.interp(np.asarray(bag_times_ns, dtype=float), clock_bag.astype(float),
-                         clock_sim.astype(float)) / NS_PER_S
+        """Bag (reception) times to simulation times through the estimator's diagnostics, s."""
+        return np.interp(np.asarray(bag_times_ns, dtype=float), pair_bag, pair_sim)
 
     joint_msgs = [m for _, m in messages[JOINT_STATES]]
     joint_time = np.array([_stamp_s(m.header) for m in joint_msgs])
@@ -261,6 +305,7 @@ def read_bag(bag: Path | str) -> CycleSeries:
               for index, name in enumerate(names)}
 
     phase_starts = sim_time([t for t, _ in messages[PHASE]])
+    phase_starts[0] = min(phase_starts[0], float(joint_time[0]))  # before the first status
     phase_names = [str(m.data) for _, m in messages[PHASE]]
     ends = [*phase_starts[1:], max(float(joint_time[-1]), float(phase_starts[-1]))]
     phases = tuple(PhaseSpan(name, float(start), float(end))
@@ -284,8 +329,8 @@ def read_bag(bag: Path | str) -> CycleSeries:
         estimated[name] = Series(est_time, -est_force @ normal)
         simulated[name] = Series(truth_time, -truth_force @ normal)
 
-    uniformity = Series(sim_time([t for t, _ in messages[UNIFORMITY]]),
-                        np.array([float(m.data) for _, m in messages[UNIFORMITY]]))
+    uniformity = _aligned_uniformity(
+        bag, np.array([float(m.data) for _, m in messages[UNIFORMITY]]), estimated)
     return CycleSeries(
         path=bag, joints=joints, phases=phases, plan=plan, vehicle_x=vehicle_x,
         estimated=estimated, simulated=simulated, normals=normals, uniformity=uniformity,
