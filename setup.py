@@ -28,6 +28,7 @@ CONSOLE_SCRIPTS = [
     'bag_recorder = umlm_ros.nodes.bag_recorder:main',
     'bag_recover = umlm_ros.tools.bag_recover:main',
     'replay_estimator = umlm_ros.tools.replay_estimator:main',
+    'plot_bag = umlm_ros.tools.plot_bag:main',
 ]
 
 setup(
