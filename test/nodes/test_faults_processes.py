@@ -16,6 +16,7 @@ last chunk, and recovered) are test_bag_recorder_process.py's
 ``test_a_killed_recording_keeps_its_complete_chunks_and_is_recovered``.
 """
 
+import re
 import subprocess
 import time
 
@@ -217,4 +218,4 @@ def test_restarted_planner_and_estimator_leave_the_cycle_undisturbed_and_a_drop_
     outputs = [output for _, output in suite.close()]
     suite.processes = []
     manager = next(output for output in outputs if 'phase_manager' in output)
-    assert 'plan ignored: the phase is' in manager, manager
+    assert re.search(r'plan ignored \(.*\): the phase is', manager), manager
