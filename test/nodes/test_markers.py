@@ -6,6 +6,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
@@ -335,6 +336,15 @@ def test_bad_input_is_dropped_with_a_warning_and_the_node_keeps_publishing(make_
     publisher.publish(joint_state(consistent_joints(), 77))
     assert harness.spin_until(lambda: arrays)
     assert stamp_ns_of(arrays[-1].markers[0].header.stamp) == 77 and node.published == 1
+    # The node's health counts it all, and says the period had drops.
+    health = node.diagnostics_status()
+    values = {kv.key: kv.value for kv in health.values}
+    assert health.name == 'markers: markers' and health.level == DiagnosticStatus.WARN
+    assert values['dropped_joint_states'] == str(len(states) + 1)
+    assert values['received_joint_states'] == str(len(states) + 2)
+    assert values['dropped_sim/object_pose'] == '2' and values['dropped_estimated_wrench/*'] == '2'
+    assert values['published'] == '1' and 'wrench.force = [nan' in values['last_error']
+    assert node.diagnostics_status().level == DiagnosticStatus.OK  # a period without drops
 
 
 def test_marker_rate_limits_the_arrays_by_stamp(make_markers):
@@ -439,17 +449,16 @@ def test_a_bad_parameter_is_refused_with_its_name(ros_context, values, named):
         Markers(context=ros_context, parameter_overrides=overrides)
 
 
-def test_docs_list_every_parameter_and_topic_of_the_node():
+def test_docs_list_every_parameter_and_topic_of_the_node(documented_parameters):
     docs = (Path(__file__).resolve().parents[2] / 'docs' / 'interfaces.md').read_text()
     section = docs.split('### `markers`', 1)[1].split('\n### ', 1)[0]
-    for name in PARAMETERS:
-        assert f'| `{name}` |' in section, name
+    assert documented_parameters('markers') == set(PARAMETERS)
     # The array as the docs describe it: its markers and the linkage's ids.
     node_markers = len(POLYLINES) + 2 + 2 * len(PHALANX_FRAMES)
     assert f'| {node_markers} markers, all in frame `world`' in section
     assert f'`linkage` ids 0–{len(POLYLINES) - 1}, one `LINE_STRIP`' in section
     names = [value for key, value in vars(markers).items() if key.endswith('_TOPIC')]
-    assert len(names) == 5
+    assert len(names) == 6
     for name in names:
         shown = name.replace('{name}', '{left,right}_{1,2,3}')
         assert f'| `{shown}` |' in section, name

@@ -28,7 +28,9 @@ from collections.abc import Callable
 
 import numpy as np
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -56,8 +58,19 @@ from umlm_ros.nodes.conversions import (
 from umlm_ros.nodes.errors import CommandError, ConfigurationError, MeasurementError
 from umlm_ros.nodes.force_estimator import PARAMETERS as ESTIMATOR_PARAMETERS
 from umlm_ros.nodes.force_estimator import WRENCH_NAMES
+from umlm_ros.nodes.health import (
+    DIAGNOSTICS_PERIOD_S,
+    DIAGNOSTICS_TOPIC,
+    InputHealth,
+    status,
+)
 from umlm_ros.nodes.launching import run_nodes
-from umlm_ros.nodes.parameters import NodeParameter, declare, declare_umlm_parameters
+from umlm_ros.nodes.parameters import (
+    NodeParameter,
+    RefusedChangesLogged,
+    declare,
+    declare_umlm_parameters,
+)
 from umlm_ros.nodes.throttle import WarningThrottle
 from umlm_ros.sim.objects import OBJECT_NAMES, object_shape
 from umlm_ros.sim.robot import CHASSIS_CENTRE, CHASSIS_HALF_SIZE, CHASSIS_TOP
@@ -135,7 +148,7 @@ PARAMETERS: dict[str, NodeParameter] = {
 }
 
 
-class Markers(Node):
+class Markers(RefusedChangesLogged, Node):
     """The UMLM as a ``MarkerArray`` in ``world`` from ``joint_states`` and the wrenches.
 
     Parameters
@@ -156,6 +169,10 @@ class Markers(Node):
         self.rejected: collections.Counter[str] = collections.Counter()
         self.published = 0
         self.joint_states = 0  # accepted joint_states messages (drawn or skipped by the rate)
+        self._dropped_reported = 0  # drops counted at the last diagnostics
+        self.health = InputHealth((JOINT_STATES_TOPIC, OBJECT_POSE_TOPIC,
+                                   ESTIMATED_WRENCH_TOPIC.format(name="*"),
+                                   CONTACT_WRENCH_TOPIC.format(name="*")))
         self._warn = WarningThrottle(self.get_logger())
         try:
             self.params = declare_umlm_parameters(self)
@@ -187,6 +204,9 @@ class Markers(Node):
         qos = QoSProfile(depth=QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
         self._publisher = self.create_publisher(MarkerArray, MARKERS_TOPIC, qos)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_states, qos)
         self.create_subscription(PoseStamped, OBJECT_POSE_TOPIC, self._on_object_pose, qos)
         for source, template in ((ESTIMATED_NS, ESTIMATED_WRENCH_TOPIC),
@@ -206,6 +226,29 @@ class Markers(Node):
         rclpy.logging.get_logger(NODE_NAME).info(
             f"{self.published} marker arrays from {self.joint_states} joint states; dropped "
             f"{dict(self.rejected) or 'none'}")
+
+    def diagnostics_status(self) -> DiagnosticStatus:
+        """Return the node's health: inputs received and dropped, arrays published.
+
+        OK while joint states are drawn; WARN before the first, and for a period in which a
+        message was dropped.
+        """
+        values = {**self.health.values(advance=True), "published": str(self.published)}
+        dropped = sum(self.rejected.values())
+        fresh_drops, self._dropped_reported = dropped > self._dropped_reported, dropped
+        if not self.published:
+            level, message = DiagnosticStatus.WARN, f"no {JOINT_STATES_TOPIC} drawn yet"
+        elif fresh_drops:
+            level, message = DiagnosticStatus.WARN, f"dropped: {self.health.last_error}"
+        else:
+            level, message = DiagnosticStatus.OK, f"drawing on {MARKERS_TOPIC}"
+        return status(level, f"{NODE_NAME}: markers", message, values)
+
+    def publish_diagnostics(self) -> None:
+        """Publish :meth:`diagnostics_status` (every second, steady clock)."""
+        array = DiagnosticArray(status=[self.diagnostics_status()])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics_pub.publish(array)
 
     # ------------------------------------------------------------------ start-up
     def _object_marker(self, name: str, seed: int) -> Marker:
@@ -255,11 +298,13 @@ class Markers(Node):
         except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
             reason = f"unreadable ({error!r})"
         self.rejected[key] += 1
+        self.health.dropped(key, reason)
         self._warn(key, f"{topic} dropped: {reason}")
         return None
 
     # ------------------------------------------------------------------ callbacks
     def _on_object_pose(self, msg: PoseStamped) -> None:
+        self.health.received(OBJECT_POSE_TOPIC)
         pose = self._parse_or_drop(OBJECT_POSE_TOPIC, OBJECT_POSE_TOPIC,
                                    lambda m: pose_from_message(m, WORLD_FRAME), msg)
         if pose is not None:
@@ -280,6 +325,7 @@ class Markers(Node):
             return stamp_ns_of(msg.header.stamp), force, torque
 
         def on_wrench(msg: WrenchStamped) -> None:
+            self.health.received(key.format(name="*"))
             wrench = self._parse_or_drop(topic, key.format(name="*"), read, msg)
             if wrench is not None:
                 self.wrenches[source][index] = wrench
@@ -296,6 +342,7 @@ class Markers(Node):
         return not self.period_ns or last is None or not 0 <= stamp - last < self.period_ns
 
     def _on_joint_states(self, msg: JointState) -> None:
+        self.health.received(JOINT_STATES_TOPIC)
         joints = self._parse_or_drop(JOINT_STATES_TOPIC, JOINT_STATES_TOPIC,
                                      self._read_joints, msg)
         if joints is None:
@@ -311,6 +358,7 @@ class Markers(Node):
         try:
             self._publisher.publish(self._fill(stamp, joints, points))
         except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
+            self.health.error(f"publishing the markers failed: {error!r}")
             self.get_logger().error(f"publishing the markers failed: {error!r}")
             return
         self._last_stamp = stamp
