@@ -149,13 +149,21 @@ def test_bad_input_is_dropped_and_the_node_keeps_going(suite):
     bad_publisher = s.probe.create_publisher(JointState, '/umlm/plan', LATCHED)
     bad_publisher.publish(bad_plan)
     wrong = JointState(name=['theta1', 'bogus'], position=[1.0, 2.0], velocity=[0.0, 0.0])
-    s.publish(JointState, '/umlm/joint_states', wrong, subscribers=1)
     odom = Odometry()
     odom.pose.pose.position.x = math.nan
-    s.publish(Odometry, '/umlm/odom', odom, subscribers=1)
     wrench = WrenchStamped()
     wrench.wrench.force.x = math.inf
-    s.publish(WrenchStamped, '/umlm/estimated_wrench/left_2', wrench, subscribers=1)
+    # The node's queues (depth 10) also carry the simulator's 100 Hz: under load a single
+    # message can be pushed out before the node takes it, so each is sent until it is counted.
+    for msg_type, topic, msg, key in (
+            (JointState, '/umlm/joint_states', wrong, 'joint_states'),
+            (Odometry, '/umlm/odom', odom, 'odom'),
+            (WrenchStamped, '/umlm/estimated_wrench/left_2', wrench, 'estimated_wrench/left_2')):
+        publisher = s.publish(msg_type, topic, msg, subscribers=1)
+        for _ in range(20):
+            if s.spin_until(lambda k=key: s.node.rejected.get(k, 0) >= 1, timeout=0.5):
+                break
+            publisher.publish(msg)
     assert s.spin_until(lambda: s.node.rejected.get('plan', 0) >= 1
                         and s.node.rejected.get('joint_states', 0) >= 1
                         and s.node.rejected.get('odom', 0) >= 1
