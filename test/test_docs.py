@@ -249,6 +249,23 @@ def test_the_committed_pso_group_is_the_robust_best_design():
         assert f"{float(np.ravel(value)[0]):.1f}" == quoted, label
 
 
+def _agree_to_last_digit(measured: str, quoted: str) -> bool:
+    """Whether two table cells agree to within one unit of the quoted numbers' last digit.
+
+    The text between the numbers must be equal. One unit rather than equal once rounded: a
+    figure on a rounding edge flips with an ulp of the model's numbers (another CPU, a
+    refactoring of the scene builder), a real change moves it further.
+    """
+    number = r"-?\d+(?:\.\d+)?"
+    if re.split(number, measured) != re.split(number, quoted):
+        return False
+    for got, want in zip(re.findall(number, measured), re.findall(number, quoted), strict=True):
+        digits = len(want.split(".")[1]) if "." in want else 0
+        if abs(float(got) - float(want)) > 10.0 ** -digits + 1e-9:
+            return False
+    return True
+
+
 def test_grasp_uniformity_table_matches_the_bench():
     """docs/gripper_design.md's simulator table: the GRASP figures of two rows, recomputed."""
     import importlib.util
@@ -279,7 +296,8 @@ def test_grasp_uniformity_table_matches_the_bench():
         quoted = _doc_cells(section, [object_name, group])
         assert len(quoted) == len(names)
         for index in compared:
-            assert cells[index] == quoted[index], (object_name, group, names[index])
+            assert _agree_to_last_digit(cells[index], quoted[index]), (
+                object_name, group, names[index], cells[index], quoted[index])
         touching = names.index("touching GRASP/HOLD")
         assert cells[touching].split("/")[0] == quoted[touching].split("/")[0]
     assert quoted[names.index("held")] == cells[names.index("held")] == "NO"  # it drops it

@@ -140,6 +140,23 @@ def quoted(label):
     return [float(value) for value in re.findall(r"([\d.]+) %", row)[:3]]
 
 
+QUOTE_TOLERANCE = 0.1  # percentage points: one unit of the quoted figures' last digit
+
+
+def assert_quoted(errors, label):
+    """The medians (fractions) are docs/model.md's row ``label`` to its precision, 0.1 %.
+
+    Within one unit of the last digit rather than equal once rounded: a median on a rounding
+    edge (7.95 %) flips with an ulp of the model's numbers, which a refactoring of the scene
+    builder or another CPU can bring; a real change of the estimator moves it further.
+    """
+    achieved = [100.0 * median for median, _ in errors]
+    quoted_values = quoted(label)
+    assert len(quoted_values) == len(achieved) == 3, (label, quoted_values)
+    assert np.allclose(achieved, quoted_values, rtol=0.0, atol=QUOTE_TOLERANCE + 1e-9), (
+        label, [round(value, 2) for value in achieved], quoted_values)
+
+
 def test_the_contracts_agree_with_the_simulator():
     assert JOINT_NAMES == tuple(JOINT_STATE_NAMES)
     assert PHALANX_FRAMES == tuple(PHALANX_BODIES.values())
@@ -167,8 +184,7 @@ def test_phalanx_frames_are_the_simulators(sphere):
 
 def test_estimates_match_the_simulated_forces_while_the_slider_travels(sphere):
     errors = median_errors(sphere, grasping_and_travelling(sphere))
-    achieved = [round(100 * median, 1) for median, _ in errors]
-    assert achieved == quoted("sphere, grasp, slider travelling"), achieved
+    assert_quoted(errors, "sphere, grasp, slider travelling")
     for (median, count), limit in zip(errors, TRAVELLING_LIMITS, strict=True):
         assert count >= 50
         assert median <= limit
@@ -177,8 +193,7 @@ def test_estimates_match_the_simulated_forces_while_the_slider_travels(sphere):
 
 def test_after_the_lock_held_estimates_stay_close(sphere):
     errors = median_errors(sphere, locked(sphere))
-    achieved = [round(100 * median, 1) for median, _ in errors]
-    assert achieved == quoted("sphere, locked (input torque held)"), achieved
+    assert_quoted(errors, "sphere, locked (input torque held)")
     for (median, count), limit in zip(errors, HELD_LIMITS, strict=True):
         assert count >= 500
         assert median <= limit
@@ -194,16 +209,13 @@ def test_after_the_lock_held_estimates_stay_close(sphere):
 def test_the_quoted_figures_of_the_other_estimators(sphere, label, options, when):
     """What midpoint contacts, or no free-closing torque, would give (docs/model.md)."""
     run = estimated_again(sphere, **options)
-    achieved = [round(100 * median, 1) for median, _ in median_errors(run, when(run))]
-    assert achieved == quoted(label), achieved
+    assert_quoted(median_errors(run, when(run)), label)
 
 
 def test_the_quoted_figures_of_the_cylinder(cylinder):
     for label, when in (("cylinder, grasp, slider travelling", grasping_and_travelling),
                         ("cylinder, locked (input torque held)", locked)):
-        achieved = [round(100 * median, 1) for median, _ in median_errors(cylinder,
-                                                                          when(cylinder))]
-        assert achieved == quoted(label), (label, achieved)
+        assert_quoted(median_errors(cylinder, when(cylinder)), label)
 
 
 def test_no_contact_is_invented_and_no_force_is_negative(sphere):
