@@ -62,7 +62,12 @@ from umlm_ros.nodes.bag_storage import (
     jazzy_typestore,
 )
 from umlm_ros.nodes.errors import ConfigurationError
-from umlm_ros.nodes.health import DIAGNOSTICS_PERIOD_S, DIAGNOSTICS_TOPIC, status
+from umlm_ros.nodes.health import (
+    DIAGNOSTICS_PERIOD_S,
+    DIAGNOSTICS_TOPIC,
+    publish_statuses,
+    status,
+)
 from umlm_ros.nodes.launching import run_nodes
 from umlm_ros.nodes.parameters import NodeParameter, RefusedChangesLogged, declare
 
@@ -424,12 +429,7 @@ class BagRecorder(RefusedChangesLogged, Node):
 
     def publish_diagnostics(self) -> None:
         """Publish :meth:`diagnostics_status` on /diagnostics (every second, steady clock)."""
-        try:
-            array = DiagnosticArray(status=[self.diagnostics_status()])
-            array.header.stamp = self.get_clock().now().to_msg()
-            self._diagnostics_pub.publish(array)
-        except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
-            self.get_logger().error(f"publishing the diagnostics failed: {error!r}")
+        publish_statuses(self, self._diagnostics_pub, [self.diagnostics_status()])
 
     # ------------------------------------------------------------------ shutdown
     def close(self) -> None:

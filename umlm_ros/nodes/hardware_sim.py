@@ -61,6 +61,7 @@ from umlm_ros.nodes.health import (
     DIAGNOSTICS_PERIOD_S,
     DIAGNOSTICS_TOPIC,
     InputHealth,
+    publish_statuses,
     status,
 )
 from umlm_ros.nodes.launching import run_nodes
@@ -446,12 +447,7 @@ class HardwareSim(RefusedChangesLogged, Node):
 
     def publish_diagnostics(self) -> None:
         """Publish :meth:`diagnostics_status` on /diagnostics (every second, steady clock)."""
-        try:
-            array = DiagnosticArray(status=[self.diagnostics_status()])
-            array.header.stamp = self.get_clock().now().to_msg()
-            self._diagnostics_pub.publish(array)
-        except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
-            self.get_logger().error(f"publishing the diagnostics failed: {error!r}")
+        publish_statuses(self, self._diagnostics_pub, [self.diagnostics_status()])
 
     def _on_failure(self, error: BaseException) -> None:
         if self.context.ok():

@@ -13,7 +13,7 @@ import threading
 import time
 from collections.abc import Callable, Iterable
 
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 HARDWARE_ID = "umlm"
 DIAGNOSTICS_TOPIC = "/diagnostics"
@@ -93,3 +93,17 @@ def status(level: bytes, name: str, message: str, values: dict[str, str]) -> Dia
     """Return a ``DiagnosticStatus`` of the suite (``hardware_id`` ``umlm``)."""
     return DiagnosticStatus(level=level, name=name, message=message, hardware_id=HARDWARE_ID,
                             values=[KeyValue(key=k, value=v) for k, v in values.items()])
+
+
+def publish_statuses(node, publisher, statuses: list[DiagnosticStatus]) -> None:
+    """Publish ``statuses`` as one ``DiagnosticArray`` stamped with ``node``'s clock.
+
+    Called from executor callbacks (timers, subscriptions): nothing escapes, a failure is
+    logged as an error of ``node``.
+    """
+    try:
+        array = DiagnosticArray(status=statuses)
+        array.header.stamp = node.get_clock().now().to_msg()
+        publisher.publish(array)
+    except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
+        node.get_logger().error(f"publishing the diagnostics failed: {error!r}")

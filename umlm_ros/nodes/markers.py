@@ -62,6 +62,7 @@ from umlm_ros.nodes.health import (
     DIAGNOSTICS_PERIOD_S,
     DIAGNOSTICS_TOPIC,
     InputHealth,
+    publish_statuses,
     status,
 )
 from umlm_ros.nodes.launching import run_nodes
@@ -246,9 +247,7 @@ class Markers(RefusedChangesLogged, Node):
 
     def publish_diagnostics(self) -> None:
         """Publish :meth:`diagnostics_status` (every second, steady clock)."""
-        array = DiagnosticArray(status=[self.diagnostics_status()])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self._diagnostics_pub.publish(array)
+        publish_statuses(self, self._diagnostics_pub, [self.diagnostics_status()])
 
     # ------------------------------------------------------------------ start-up
     def _object_marker(self, name: str, seed: int) -> Marker:

@@ -39,6 +39,7 @@ from umlm_ros.nodes.health import (
     DIAGNOSTICS_PERIOD_S,
     DIAGNOSTICS_TOPIC,
     InputHealth,
+    publish_statuses,
     status,
 )
 from umlm_ros.nodes.launching import run_nodes
@@ -169,9 +170,7 @@ class VehicleArmPlannerNode(RefusedChangesLogged, Node):
 
     def publish_diagnostics(self, advance: bool = False) -> None:
         """Publish :meth:`diagnostics_status` (every second, steady clock, and per target)."""
-        array = DiagnosticArray(status=[self.diagnostics_status(advance)])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self._diagnostics_pub.publish(array)
+        publish_statuses(self, self._diagnostics_pub, [self.diagnostics_status(advance)])
 
     # ------------------------------------------------------------------ the target
     def _on_target(self, msg: PoseStamped) -> None:
