@@ -5,7 +5,8 @@ network (addresses on one /24, a loopback in each). hardware_sim runs alone in t
 namespace; bringup without the simulator (``--no-sim``, with the recorder where the test
 wants it) and a probe in the control host's. Nothing but DDS over the veth link joins them:
 the namespaces share no loopback, and Fast DDS's shared-memory transport does not carry the
-data across them (taking the link down stops every message; checked by the link test).
+data across them (taking the link down stops every message; checked by the link test). No
+process starts before both ends of the link are RUNNING: one that did never met the other host.
 
 Discovery both ways Jazzy offers: ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` (multicast over
 the link; the veth pair passes 239.255.0.1 with no route), and ``LOCALHOST`` with
@@ -109,6 +110,26 @@ class TwoHosts:
     def command(self, host, args):
         return ['ip', 'netns', 'exec', host.netns, *args]
 
+    def wait_until_running(self, timeout=10.0):
+        """Wait until both ends of the link are RUNNING (``ip link``: "state UP").
+
+        The kernel marks the end of a veth pair brought up last as operational (RUNNING) up to
+        a second later (its link watch). Fast DDS lists the interfaces once, when a
+        participant is created, and leaves out those not RUNNING: a process that started in
+        that second stayed on the loopback for its whole life (no multicast group joined on
+        the link, no locator on it) and never met the other host (SUBNET and static peers checked).
+        """
+        deadline = time.monotonic() + timeout
+        for host in (self.vehicle, self.control):
+            while True:
+                result = ip('-n', host.netns, '-o', 'link', 'show', 'dev', host.device)
+                if re.search(r'\bstate UP\b', result.stdout):
+                    break
+                assert time.monotonic() < deadline, \
+                    f'{host.device} on {host.netns} not RUNNING within {timeout} s: ' \
+                    f'{result.stdout} {result.stderr}'
+                time.sleep(0.05)
+
 
 @pytest.fixture(scope='module')
 def hosts():
@@ -140,7 +161,9 @@ def hosts():
             if result.returncode != 0:
                 pytest.skip(f'cannot set up the veth link (ip {" ".join(step)}): '
                             f'{result.stderr.strip()}')
-        yield TwoHosts(vehicle, control)
+        two_hosts = TwoHosts(vehicle, control)
+        two_hosts.wait_until_running()
+        yield two_hosts
     finally:
         for name in made:
             ip('netns', 'delete', name)  # its end of the veth pair goes with it
@@ -277,6 +300,7 @@ class Suite:
 
 @pytest.fixture
 def suite_on(hosts, tmp_path):
+    hosts.wait_until_running()  # the test before may have just brought the link back up
     made = []
 
     def start(mode):
