@@ -405,6 +405,9 @@ def test_a_lost_link_stops_the_vehicle_faults_the_control_side_and_a_new_cycle_r
     control.wait_for('moving', suite, what='the vehicle moving')
     down, down_wall_ns = time.monotonic(), time.time_ns()
     hosts.link(up=False)
+    # `ip link set down` takes its time (tens of ms under load): the link is down for sure
+    # once it has returned, and may carry messages until then.
+    down_done_ns = time.time_ns()
     try:
         fault = control.wait_for('phase', suite, timeout=OUTAGE_S + 5.0, phase='FAULT')
         assert control.phases() == ['IDLE', 'APPROACH', 'FAULT']
@@ -427,27 +430,33 @@ def test_a_lost_link_stops_the_vehicle_faults_the_control_side_and_a_new_cycle_r
     code, output = suite.stop('hardware_sim')
     assert code == 0, output
     # The vehicle stopped on its own, cmd_vel_timeout after the last command it applied.
-    stops = re.findall(r'cmd_vel timeout: .*?commanded ([0-9.]+) m/s at sim time ([0-9.]+) s\)'
-                       r' at sim time ([0-9.]+) s', output)
-    assert len(stops) == 1, output
-    speed, commanded, stopped = (float(value) for value in stops[0])
+    stops = [tuple(float(value) for value in stop) for stop in re.findall(
+        r'cmd_vel timeout: .*?commanded ([0-9.]+) m/s at sim time ([0-9.]+) s\)'
+        r' at sim time ([0-9.]+) s', output)]
+    # The stop of the outage: its last command came before the link went down, and the
+    # vehicle stood until the link was back. (On a starved machine phase_manager can miss the
+    # 0.17 s of wall time the timeout is at factor 3 during a cycle, and the vehicle stops
+    # then too, as it must: test_the_loading_cycle_runs_... asserts none on a cycle.)
+    speeds = report['speeds']
+    link_lost = sim_time_at(speeds, down_wall_ns) / 1e9
+    link_back = sim_time_at(speeds, up_wall_ns) / 1e9
+    outage = [stop for stop in stops if stop[1] <= link_lost + 0.15 and stop[2] <= link_back
+              and stop[2] >= link_lost]
+    assert len(outage) == 1, output
+    speed, commanded, stopped = outage[0]
     assert speed > 0.0  # it was moving on the last command it got
     assert stopped - commanded == pytest.approx(CMD_VEL_TIMEOUT_S, abs=1e-3)
     # No cmd_vel reached the vehicle's host while the link was down (the DDS reception times:
     # no shared memory or loopback joins the namespaces).
-    speeds = report['speeds']
-    during = [wall for wall, _ in report['cmd_vel']
-              if down_wall_ns + 50_000_000 < wall < up_wall_ns]
+    during = [wall for wall, _ in report['cmd_vel'] if down_done_ns < wall < up_wall_ns]
     assert not during, ([(wall - down_wall_ns) / 1e9 for wall in during],
-                        (up_wall_ns - down_wall_ns) / 1e9)
-    link_lost = sim_time_at(speeds, down_wall_ns) / 1e9
+                        (down_done_ns - down_wall_ns) / 1e9, (up_wall_ns - down_wall_ns) / 1e9)
     print(f'vehicle stop {stopped - link_lost:.3f} s of sim time after the link went down, '
           f'{stopped - commanded:.3f} s after its last command ({speed:.3f} m/s)')
     # Within the timeout of the loss, but for the last command's way through the simulator's
     # executor (received before the loss, applied after it): 0.15 s of sim time is 50 ms.
     assert stopped - link_lost <= CMD_VEL_TIMEOUT_S + 0.15
     # And it stood still (the drive slows with 22 ms) until the link was back.
-    link_back = sim_time_at(speeds, up_wall_ns) / 1e9
     after = [value for stamp, value, _ in speeds
              if stopped + 0.15 <= stamp / 1e9 <= link_back]
     assert after and max(abs(value) for value in after) < 2e-3
