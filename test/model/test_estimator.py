@@ -16,6 +16,7 @@ from umlm_ros.model.estimator import (
     PHALANX_FRAMES,
     RIGHT_STOP,
     TRAVELLING,
+    UNKNOWN,
     EstimatorOptions,
     GripperForceEstimator,
     JointSample,
@@ -224,11 +225,12 @@ def test_the_slider_state_decides_what_the_motor_observes(kin, estimator, pregra
 
 def test_after_the_lock_the_input_torque_is_held_and_the_springs_still_count(
         kin, params, pregrasp_theta0):
-    """Travelling: tau1 from the motor. On the right stop the motor torque says nothing (here
-    a wild value): tau1 stays at its last observable value, the forces follow the springs."""
+    """Travelling into the stop (0.4 mm short of it): tau1 from the motor. On the right stop
+    the motor torque says nothing (here a wild value): tau1 stays at the value observed at the
+    lock, the forces follow the springs."""
     estimator = GripperForceEstimator(params, MIDPOINT)
     alpha = (1.3, math.radians(35.0), math.radians(35.0))
-    travelling, _ = grasp_sample(kin, pregrasp_theta0, 0.95, alpha, tau1=1.6)
+    travelling, _ = grasp_sample(kin, pregrasp_theta0, 0.98, alpha, tau1=1.6)
     first = estimator.estimate(travelling).left
     assert first.input_torque_source == FROM_MOTOR and first.input_torque == pytest.approx(1.6)
     assert first.touching.all()
@@ -257,8 +259,9 @@ def test_after_the_lock_the_input_torque_is_held_and_the_springs_still_count(
 
 
 def test_reset_forgets_the_held_input_torque(kin, params, pregrasp_theta0):
-    """A proximal contact on straight joints depends on tau1 alone: held on the stop, 0 after
-    a reset."""
+    """A proximal contact on straight joints depends on tau1 alone: held on the stop; after a
+    reset the lock has not been observed, so the finger has no estimate (before: tau1 = 0 and
+    no force, a silently wrong number)."""
     estimator = GripperForceEstimator(params, MIDPOINT)
     straight = (1.9, 0.0, 0.0)
     travelling, _ = grasp_sample(kin, pregrasp_theta0, 0.97, straight, tau1=0.1)
@@ -268,7 +271,55 @@ def test_reset_forgets_the_held_input_torque(kin, params, pregrasp_theta0):
     held = estimator.estimate(locked).left
     assert held.input_torque_source == HELD and held.forces[0] == pytest.approx(pressed)
     estimator.reset()
-    assert estimator.estimate(locked).left.forces[0] == 0.0
+    after = estimator.estimate(locked)
+    assert not after.known and after.left.input_torque_source == UNKNOWN
+    assert np.isnan(after.left.forces).all() and not after.left.touching.any()
+
+
+def test_on_the_stop_a_lock_not_observed_leaves_the_input_unknown(kin, params,
+                                                                  pregrasp_theta0):
+    """Started on the stop, or the samples into it lost (the last one 2 mm short of it): three
+    contacts do not determine tau1, so instead of holding a stale value the finger is unknown,
+    with the interval of tau1 the springs allow. A lock seen 0.4 mm short of the stop is
+    held."""
+    alpha = (1.3, math.radians(35.0), math.radians(35.0))
+    locked, _ = grasp_sample(kin, pregrasp_theta0, 1.0, alpha)
+    locked = replace(locked, motor_torque=-35.0)
+    started_late = GripperForceEstimator(params, MIDPOINT)
+    finger = started_late.estimate(locked).left
+    assert finger.input_torque_source == UNKNOWN and not finger.known
+    assert math.isnan(finger.input_torque) and math.isnan(finger.residual)
+    low, high = finger.input_torque_bounds
+    # At either end of the interval a force (or a stop reaction) reaches 0.
+    jacobian, transmission, tau2, tau3 = finger_model(params, kin.finger, alpha,
+                                                      midpoints(params))
+    for end in (low, high):
+        forces = contact_forces(jacobian, transmission, [end, tau2, tau3])
+        assert forces.min() == pytest.approx(0.0, abs=1e-6) and np.all(forces > -1e-6)
+    assert low < 1.6 < high
+    for fraction, source in ((0.9, UNKNOWN), (0.98, HELD)):
+        estimator = GripperForceEstimator(params, MIDPOINT)
+        last, _ = grasp_sample(kin, pregrasp_theta0, fraction, alpha, tau1=1.6)
+        estimator.estimate(last)
+        assert estimator.estimate(locked).left.input_torque_source == source, fraction
+    # lock_travel_tolerance = inf holds whatever was observed last (the estimator before).
+    stale = GripperForceEstimator(params, replace(MIDPOINT, lock_travel_tolerance=math.inf))
+    stale.estimate(grasp_sample(kin, pregrasp_theta0, 0.9, alpha, tau1=1.6)[0])
+    assert stale.estimate(locked).left.input_torque_source == HELD
+
+
+def test_a_free_finger_on_the_stop_needs_no_lock(kin, params, pregrasp_theta0):
+    """No contact can happen (the object far away) and both joints rest on their stops: the
+    springs and stops determine tau1 = 0 without a lock observed, and nothing presses."""
+    estimator = GripperForceEstimator(params)
+    locked, _ = grasp_sample(kin, pregrasp_theta0, 1.0, (1.9, 0.0, 0.0))
+    far = ObjectGeometry.from_pose("sphere", params.objects, [5.0, 5.0, 5.0], [1, 0, 0, 0])
+    estimate = estimator.estimate(locked, far)
+    assert estimate.known and estimate.contact_model == "object"
+    for finger in estimate.fingers:
+        assert finger.input_torque_source == FROM_SPRINGS
+        assert finger.input_torque == pytest.approx(0.0, abs=1e-9)
+        assert np.all(finger.forces == 0.0)
 
 
 def test_on_the_left_stop_the_gripper_is_open(kin, estimator, pregrasp_theta0):

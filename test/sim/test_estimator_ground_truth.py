@@ -108,6 +108,35 @@ def estimated_again(run, **options):
     return replace(run, estimates=estimates, estimator=estimator)
 
 
+def received(run, keep, **options):
+    """``run`` as an estimator with ``options`` sees it when it receives only the samples
+    ``keep`` (indices, in order): the others are lost, as by an overflowing queue."""
+    keep = list(keep)
+    estimator = GripperForceEstimator(
+        load_parameters(), replace(run.estimator.options, **options))
+    estimates = [estimator.estimate(run.samples[k], run.targets[k]) for k in keep]
+    return replace(run, phases=[run.phases[k] for k in keep],
+                   samples=[run.samples[k] for k in keep],
+                   targets=[run.targets[k] for k in keep], estimates=estimates,
+                   simulated=run.simulated[keep], world_normals=run.world_normals[keep],
+                   estimator=estimator)
+
+
+def lock_index(run):
+    """The first sample with the slider on its right stop."""
+    return next(k for k, estimate in enumerate(run.estimates)
+                if estimate.slider_state == RIGHT_STOP)
+
+
+def overflowed(run, missed_before_lock, stall_after_lock=29):
+    """Indices a node with a keep-last queue of 10 receives when it stalls from
+    ``missed_before_lock`` samples before the lock to ``stall_after_lock`` after it: what came
+    before, then the newest 10 of the stall, then the rest."""
+    lock = lock_index(run)
+    resume = lock + stall_after_lock
+    return [*range(lock - missed_before_lock), *range(resume - 9, len(run.samples))]
+
+
 def median_errors(run, selected):
     """Median |estimate - simulated| / simulated per phalanx (both fingers pooled) over the
     samples ``selected`` picks, where the simulated phalanx presses by more than TOUCHING."""
@@ -290,3 +319,50 @@ def test_the_motor_observes_the_input_while_an_object_holds_the_slider():
     steady = np.abs(motor - simulated) / simulated
     assert np.median(steady) < 0.01
     assert np.percentile(steady, 95) < 0.02
+
+
+# ---------------------------------------------------------------------- a missed lock
+LOST_LOCK = 12  # samples into the stop lost (2.8 mm of travel): a stall like the loaded run's
+
+
+@pytest.mark.parametrize(("label", "keep", "options"), [
+    ("sphere, lock lost in a queue overflow, stale input held (before)",
+     lambda run: overflowed(run, LOST_LOCK), {"lock_travel_tolerance": math.inf}),
+    # Started on the stop: the estimator before began from tau1 = 0, as after an open sample.
+    ("sphere, started on the stop, input from 0 (before)",
+     lambda run: [0, *range(lock_index(run) + 5, len(run.samples))],
+     {"lock_travel_tolerance": math.inf}),
+    ("sphere, 3 samples into the stop lost (0.9 mm), held",
+     lambda run: overflowed(run, 3), {}),
+])
+def test_the_quoted_figures_of_a_missed_lock(sphere, label, keep, options):
+    """Holding what was observed last, wherever, is what a missed lock cost before
+    (docs/model.md, "A missed lock"); a lock seen up to 1 mm short of the stop is held."""
+    run = received(sphere, keep(sphere), **options)
+    errors = median_errors(run, locked(run))
+    assert [round(100 * median, 1) for median, _ in errors] == quoted(label)
+    assert all(estimate.known for estimate in run.estimates)
+
+
+def test_a_missed_lock_gives_no_estimate_instead_of_a_wrong_one(sphere):
+    """The regression of the loaded run (HOLD 4.6 N estimated against 22.2 N simulated): the
+    samples into the stop lost, or the estimator started on it, and three contacts on each
+    finger. Before, the stale input was held and the HOLD forces were off by 40-118 %
+    (test_the_quoted_figures_of_a_missed_lock); now every finger on the stop is unknown, with
+    the interval of tau1 its springs allow, which holds the value observed at the lock."""
+    held_at_lock = sphere.estimates[lock_index(sphere)].left.input_torque
+    for keep in (overflowed(sphere, LOST_LOCK),
+                 range(lock_index(sphere) + 5, len(sphere.samples))):
+        run = received(sphere, keep)
+        on_stop = [estimate for estimate in run.estimates
+                   if estimate.slider_state == RIGHT_STOP]
+        assert len(on_stop) > 400
+        for estimate in on_stop:
+            assert not estimate.known
+            for finger in estimate.fingers:
+                assert finger.input_torque_source == "unknown"
+                assert np.isnan(finger.forces).all() and not finger.touching.any()
+                low, high = finger.input_torque_bounds
+                assert low < held_at_lock < high
+        before = [estimate for estimate in run.estimates if estimate.slider_state != RIGHT_STOP]
+        assert all(estimate.known for estimate in before)

@@ -22,12 +22,19 @@ physics is the finger kinetostatics of :mod:`umlm_ros.model.kinetostatics` (docs
 * **Solve.** Per finger, a non-negative least-squares problem over the pressing forces of the
   phalanges that may touch, the stop reactions and tau1 (free sign): the three balance rows
   exactly (they are the precise sensor: the springs), and tau1's prior -- the motor's value while
-  the slider travels, the last observable value on the right stop, 0 on the left stop (the
+  the slider travels, the value observed at the lock on the right stop, 0 on the left stop (the
   gripper open) -- with the small weight :data:`PRIOR_WEIGHT`. Where the springs determine tau1
   (two touching phalanges, or one with a deflected joint beyond it) the prior does not change
   it; where they do not (three contacts, or both joints on their stops), tau1 is the prior. No
   force is ever negative: a phalanx the balance cannot keep in contact gets zero force, and the
   others are solved without it (the active set of :func:`scipy.optimize.nnls`).
+* **A lock not observed.** On the right stop tau1 is held only if it was last observed with
+  the slider within :attr:`EstimatorOptions.lock_travel_tolerance` of its stroke. If the
+  estimator started on the stop, or the samples into it were lost, and the springs do not
+  determine tau1 (:func:`input_torque_interval` gives an interval, not a value), the finger's
+  input torque is ``unknown``: NaN forces, and the interval in
+  :attr:`FingerEstimate.input_torque_bounds`. A held stale value was worse than none: with
+  three contacts the forces swing from 0 to twice their value across that interval.
 * **Contacts.** ``object``: the object (a sphere, or a cylinder along its frame's x axis, of
   the diameter in ``params.objects``) at the target pose; a phalanx may touch where the gap
   between its inner face and the object's surface is at most
@@ -37,7 +44,8 @@ physics is the finger kinetostatics of :mod:`umlm_ros.model.kinetostatics` (docs
   (an underactuated finger closes proximal phalanx first).
 
 :class:`GripperForceEstimator` keeps the one piece of state, the last observable tau1 of each
-finger, so a replay of the same joint states and targets gives the same estimates.
+finger and the slider travel it was observed at, so a replay of the same joint states and
+targets gives the same estimates.
 The single-sample path evaluates the chain in scalar closed form (:class:`_ScalarChain`); a whole
 estimate then takes about a fifth of the time it takes with the vectorised model functions on
 one sample (``bench/estimator.py``). ``fast=False`` evaluates the chain with the model functions
@@ -52,7 +60,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import nnls
+from scipy.optimize import linprog, nnls
 
 from umlm_ros.model.arm import ArmPose, Topology
 from umlm_ros.model.errors import MeasurementError
@@ -81,10 +89,13 @@ ANGLE_SLACK = math.radians(2.0)  # rad a measured alpha2, alpha3 may pass [0, al
 TRAVEL_SLACK = 1e-3  # m the measured slider travel may pass its stroke by
 BALANCE_RESIDUAL_LIMIT = 0.02  # N*m: above this the balance does not close (wrong contacts?)
 FORCE_EPSILON = 1e-9  # N: a force above this is a touching phalanx
+INTERVAL_TOLERANCE = 1e-6  # N*m: a tau1 interval narrower than this is a single value
 
 # Slider states and the sources of a finger's input torque.
 LEFT_STOP, TRAVELLING, RIGHT_STOP = "left_stop", "travelling", "right_stop"
 FROM_SPRINGS, FROM_MOTOR, OPEN, HELD = "springs", "motor", "open", "held"
+UNKNOWN = "unknown"
+"""Source of a finger on the right stop whose lock was not observed: no estimate."""
 
 
 @dataclass(frozen=True)
@@ -121,6 +132,14 @@ class EstimatorOptions:
     home_theta1 : float, rad
         Motor angle of the configuration at which every phalanx frame is parallel to the
         world (hardware_sim's initial configuration, ``SceneOptions.theta1_home``).
+    lock_travel_tolerance : float, m
+        On the right stop a finger's input torque is held only if it was last observed with
+        the slider at most this far short of its stroke (the lock observed); otherwise it is
+        unknown and the finger has no estimate. 1 mm: holding a value observed up to 1 mm
+        short of the stop kept the sphere's median errors within 12.8 / 8.8 / 4.7 %
+        (docs/model.md, "A missed lock"); hardware_sim's slider moves 0.2-0.3 mm per 10 ms
+        sample into its stop, so a lock with one to three samples missed is still observed.
+        ``inf`` holds whatever was observed last, wherever (the estimator before this option).
     """
 
     contact_model: str = "object"
@@ -132,6 +151,7 @@ class EstimatorOptions:
     slider_stop_margin: float = 2e-4
     joint_stop_tolerance: float = math.radians(0.5)
     home_theta1: float = math.radians(60.0)
+    lock_travel_tolerance: float = 1e-3
 
     def __post_init__(self) -> None:
         if self.contact_model not in CONTACT_MODELS:
@@ -147,6 +167,9 @@ class EstimatorOptions:
                 continue
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} = {value!r} must be a finite number >= 0")
+        if not self.lock_travel_tolerance >= 0.0:  # inf allowed: hold any last observation
+            raise ValueError(f"lock_travel_tolerance = {self.lock_travel_tolerance!r} must be "
+                             "a number >= 0 (m; inf holds whatever was observed last)")
         for name in ("free_closing_torque", "home_theta1"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"{name} = {getattr(self, name)!r} must be finite")
@@ -279,9 +302,14 @@ class FingerEstimate:
     input_torque_source : str
         ``springs`` (the balance of a touching finger determines it: its spring deflections
         and contacts), ``motor`` (the slider travels), ``open`` (slider on its left stop:
-        taken as 0) or ``held`` (on the right stop: the last observable value).
+        taken as 0), ``held`` (on the right stop: the value observed at the lock) or
+        ``unknown`` (on the right stop, the lock not observed: forces, stop torques, tau1
+        and the residual are NaN, nothing touches).
     residual : float, N*m
         Norm of what the balance rows leave unbalanced.
+    input_torque_bounds : tuple of float, N*m, optional
+        For ``unknown``: the interval of tau1 in which the measured springs keep every
+        force and stop reaction >= 0 (None where the balance closes for no tau1).
     """
 
     forces: np.ndarray
@@ -291,11 +319,17 @@ class FingerEstimate:
     input_torque: float
     input_torque_source: str
     residual: float
+    input_torque_bounds: tuple[float, float] | None = None
 
     @property
     def balanced(self) -> bool:
         """Whether the balance closes within :data:`BALANCE_RESIDUAL_LIMIT`."""
         return self.residual <= BALANCE_RESIDUAL_LIMIT
+
+    @property
+    def known(self) -> bool:
+        """Whether the finger has an estimate (its input torque is not ``unknown``)."""
+        return self.input_torque_source != UNKNOWN
 
 
 @dataclass(frozen=True)
@@ -327,6 +361,11 @@ class ForceEstimate:
     def touching(self) -> np.ndarray:
         """Which phalanges touch (6,), in :data:`PHALANX_FRAMES` order."""
         return np.concatenate([self.left.touching, self.right.touching])
+
+    @property
+    def known(self) -> bool:
+        """Whether both fingers have an estimate (no input torque ``unknown``)."""
+        return self.left.known and self.right.known
 
     @property
     def motor_observable(self) -> bool:
@@ -433,6 +472,42 @@ def finger_balance(
     return FingerBalance(np.array(forces), np.array(stop_torques), tau1, residual, determined)
 
 
+def input_torque_interval(
+    jacobian_t: ArrayLike,
+    input_row: ArrayLike,
+    spring_row: ArrayLike,
+    candidates: Sequence[int],
+    stops: Sequence[int],
+) -> tuple[float, float] | None:
+    """Return the tau1 for which ``J^T f - S lambda - tau1 r = s`` has f, lambda >= 0.
+
+    The balance of :func:`finger_balance` without a prior, as two linear programmes
+    (:func:`scipy.optimize.linprog`): the least and the largest tau1, N*m (either may be
+    infinite). A single value where the springs determine tau1; an interval where they do not
+    (three contacts, both joints on their stops). None if no tau1 closes the balance.
+    """
+    rows = np.asarray(jacobian_t, dtype=float)
+    r = np.asarray(input_row, dtype=float)
+    columns = [rows[:, i] for i in candidates]
+    for joint in stops:
+        columns.append(np.array([0.0, -1.0, 0.0] if joint == 1 else [0.0, 0.0, -1.0]))
+    system = np.column_stack(columns + [-r])
+    bounds = [(0.0, None)] * len(columns) + [(None, None)]
+    cost = np.zeros(system.shape[1])
+    ends = []
+    for sign in (1.0, -1.0):
+        cost[-1] = sign
+        result = linprog(cost, A_eq=system, b_eq=np.asarray(spring_row, dtype=float),
+                         bounds=bounds, method="highs")
+        if result.status == 2:  # infeasible
+            return None
+        if result.status == 3:  # unbounded: tau1 may go to -inf (sign 1) or +inf (sign -1)
+            ends.append(-sign * math.inf)
+        else:
+            ends.append(float(result.x[-1]))
+    return ends[0], ends[1]
+
+
 def _independent(vectors: list[list[float]]) -> bool:
     """Whether 1 to 3 vectors of length 3 are linearly independent (relative tolerance)."""
     scale = max(abs(value) for vector in vectors for value in vector)
@@ -446,6 +521,17 @@ def _independent(vectors: list[list[float]]) -> bool:
         return math.sqrt(sum(v * v for v in cross)) > 1e-9 * scale**2
     c0, c1, c2 = vectors[2]
     return abs(cross[0] * c0 + cross[1] * c1 + cross[2] * c2) > 1e-9 * scale**3
+
+
+def _unknown_finger(distances: Sequence[float],
+                   bounds: tuple[float, float] | None) -> FingerEstimate:
+    """Return the estimate of a finger whose input torque is unknown: NaN, none touching."""
+    nan = np.full(3, math.nan)
+    return FingerEstimate(
+        forces=nan, touching=np.zeros(3, dtype=bool),
+        contact_distances=np.asarray(distances, dtype=float), stop_torques=nan.copy(),
+        input_torque=math.nan, input_torque_source=UNKNOWN, residual=math.nan,
+        input_torque_bounds=bounds)
 
 
 # ---------------------------------------------------------------------- the chain
@@ -700,11 +786,22 @@ class GripperForceEstimator:
         finger = params.finger
         self.lengths = (finger.l18, finger.l19, finger.l20)
         self.normals, self.directions, self.hinge_axes = self._phalanx_frames()
-        self._held = [0.0, 0.0]
+        # Per finger: (tau1 N*m, slider travel m) of its last observation, None before one.
+        self._held: list[tuple[float, float] | None] = [None, None]
 
     def reset(self) -> None:
-        """Forget the held input torques (as at start-up: 0)."""
-        self._held = [0.0, 0.0]
+        """Forget the held input torques (as at start-up: none observed)."""
+        self._held = [None, None]
+
+    def lock_observed(self, side: int) -> bool:
+        """Whether finger ``side`` (0 left, 1 right) has an input torque to hold on the stop.
+
+        Its last observation (motor, open gripper or springs) was made with the slider at most
+        :attr:`EstimatorOptions.lock_travel_tolerance` short of its stroke.
+        """
+        held = self._held[side]
+        return held is not None and (
+            held[1] >= self.slider_stroke - self.options.lock_travel_tolerance)
 
     # ------------------------------------------------------------------ frames
     def finger_frames(self, theta0: float, vehicle_x: float) -> list[tuple[np.ndarray, ...]]:
@@ -802,24 +899,34 @@ class GripperForceEstimator:
         frames = self.finger_frames(sample.theta0, sample.vehicle_x) if use_object else None
         results = []
         for side, finger in enumerate(chain.fingers):
-            if state == TRAVELLING:
-                prior, source = motor_tau1, FROM_MOTOR
-            elif state == LEFT_STOP:
-                prior, source = 0.0, OPEN
-            else:
-                prior, source = self._held[side], HELD
             if use_object:
                 candidates, distances = self._object_contacts(finger, frames[side], target)
             else:
                 candidates, distances = self._midpoint_contacts(finger)
             stops = [j for j in (1, 2) if finger.alpha[j] <= self.options.joint_stop_tolerance]
-            balance = finger_balance(
-                self._jacobian_t(finger, distances), finger.input_row, finger.spring_row,
-                candidates, stops, prior)
+            jacobian_t = self._jacobian_t(finger, distances)
+            if state == TRAVELLING:
+                prior, source = motor_tau1, FROM_MOTOR
+            elif state == LEFT_STOP:
+                prior, source = 0.0, OPEN
+            elif self.lock_observed(side):
+                prior, source = self._held[side][0], HELD
+            else:
+                # The lock was not observed (started late, or the samples into the stop were
+                # lost): the springs alone must determine tau1, else the finger is unknown.
+                bounds = input_torque_interval(jacobian_t, finger.input_row,
+                                               finger.spring_row, candidates, stops)
+                if bounds is None or not bounds[1] - bounds[0] <= INTERVAL_TOLERANCE:
+                    results.append(_unknown_finger(distances, bounds))
+                    continue
+                prior, source = 0.5 * (bounds[0] + bounds[1]), FROM_SPRINGS
+            balance = finger_balance(jacobian_t, finger.input_row, finger.spring_row,
+                                     candidates, stops, prior)
             forces = balance.forces
             touching = forces > FORCE_EPSILON
             if balance.springs_determine or source != HELD:
-                self._held[side] = balance.input_torque  # observable: the new value to hold
+                # Observable: the new value to hold, and where it was observed.
+                self._held[side] = (balance.input_torque, travel)
             if balance.springs_determine and touching.any():
                 source = FROM_SPRINGS
             results.append(FingerEstimate(
