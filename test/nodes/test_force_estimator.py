@@ -254,7 +254,7 @@ def test_holding_is_diagnosed_once_the_slider_is_on_its_stop(make_estimator):
     diagnostics = harness.listen(DiagnosticArray, '/diagnostics')
     alpha = (1.3, math.radians(35.0), math.radians(35.0))
     publisher = harness.publish(JointState, '/umlm/joint_states',
-                                joint_state(sample_at(0.95, alpha, tau1=1.6), 10))
+                                joint_state(sample_at(0.98, alpha, tau1=1.6), 10))
     assert harness.spin_until(lambda: diagnostics)
     locked = sample_at(1.0, alpha, tau1=1.6)
     publisher.publish(joint_state(locked, 20))
@@ -282,6 +282,40 @@ def test_holding_is_diagnosed_once_the_slider_is_on_its_stop(make_estimator):
     assert harness.spin_until(lambda: harness.node.estimates == 3)
     harness.spin_for(0.2)
     assert len(diagnostics) == count
+
+
+def test_a_lock_not_observed_publishes_no_estimate_and_says_so(make_estimator):
+    """Started with the slider on its stop (three contacts): the input torque is unknown, so
+    no wrench and no uniformity is published for it (phase_manager sees the estimate absent)
+    and both fingers WARN; once the slider travels again the estimates come back."""
+    harness = make_estimator(contact_model='midpoint')
+    node = harness.node
+    wrenches = wrench_topics(harness)
+    uniformity = harness.listen(Float64, '/umlm/grasp_uniformity')
+    diagnostics = harness.listen(DiagnosticArray, '/diagnostics')
+    alpha = (1.3, math.radians(35.0), math.radians(35.0))
+    publisher = harness.publish(JointState, '/umlm/joint_states',
+                                joint_state(sample_at(1.0, alpha, tau1=1.6), 20))
+    assert harness.spin_until(lambda: node.withheld == 1)
+    assert harness.spin_until(lambda: diagnostics)
+    statuses = {status.name: status for status in diagnostics[-1].status}
+    for side in ('left', 'right'):
+        status = statuses[f'force_estimator: {side} finger']
+        assert status.level == DiagnosticStatus.WARN
+        assert status.message.startswith('input torque unknown: lock not observed')
+        assert 'bound it to [' in status.message and 'no estimate published' in status.message
+        values = {item.key: item.value for item in status.values}
+        assert values['input_torque_source'] == 'unknown'
+        assert values['input_torque_Nm'] == 'nan'
+    values = {item.key: item.value
+              for item in statuses['force_estimator: estimator'].values}
+    assert values['estimates'] == '0' and values['estimates_withheld'] == '1'
+    publisher.publish(joint_state(sample_at(0.6, alpha, tau1=1.6), 30))
+    wait_for_all(harness, wrenches, 30)
+    assert harness.spin_until(lambda: uniformity)
+    assert all(stamp_ns_of(m.header.stamp) == 30 for messages in wrenches.values()
+               for m in messages)
+    assert len(uniformity) == 1 and node.estimates == 1 and node.withheld == 1
 
 
 def test_object_contacts_without_a_target_are_midpoints_and_diagnosed(make_estimator):

@@ -52,9 +52,9 @@ from umlm_ros.nodes.conversions import (
 )
 
 WORLD_FRAME = "world"
-TARGET_HISTORY = 128
+TARGET_HISTORY = 256
 """Most targets kept to pair joint states with: more than the node's ``target_pose`` queue
-holds (100), so that after a stall the target stamped before a joint state is still here.
+holds (200), so that after a stall the target stamped before a joint state is still here.
 Targets received before the one the latest estimate used are let go (joint states come in
 stamp order), so it holds the target in use and those stamped after it."""
 

@@ -9,7 +9,9 @@ Default namespace ``/umlm``; every name is relative except ``/diagnostics``, so
 ``force_estimator``).
 
 One estimate per ``joint_states`` message, published at once with that message's stamp, made
-with the newest ``target_pose`` stamped before it: the work on each message is
+with the newest ``target_pose`` stamped before it (none for a joint state on the slider's right
+stop when the node did not see the slider reach it: the input torque is unknown then, and
+diagnostics say "input torque unknown: lock not observed"): the work on each message is
 :class:`~umlm_ros.nodes.estimation.StampedEstimator`'s, which ``replay_estimator`` runs over a
 recorded bag, so a replay of the same ``joint_states`` and ``target_pose`` gives the same
 estimates bit for bit. The phase (``phase``) is not read: what the motor observes is decided
@@ -48,6 +50,7 @@ from umlm_ros.model.estimator import (
     OPEN,
     SHAPED_OBJECTS,
     SIDES,
+    UNKNOWN,
     EstimatorOptions,
     ForceEstimate,
     ObjectGeometry,
@@ -78,8 +81,14 @@ DIAGNOSTICS_TOPIC = "/diagnostics"
 WRENCH_NAMES = tuple(f"{side}_{index}" for side in SIDES for index in (1, 2, 3))
 """Topic suffixes, in :data:`~umlm_ros.model.estimator.PHALANX_FRAMES` order."""
 QOS_DEPTH = 10
-TARGET_QOS_DEPTH = 100
-"""Keep-last depth of ``target_pose`` (1 s of hardware_sim's poses): deeper than
+"""Keep-last depth of the published topics."""
+JOINT_STATES_QOS_DEPTH = 100
+"""Keep-last depth of ``joint_states`` (1 s of hardware_sim's 100 Hz): the estimator must see
+the samples that bring the slider onto its right stop, or it has no input torque to hold there
+(docs/model.md, "A missed lock"); at depth 10 a stall of the executor longer than 0.1 s lost
+them."""
+TARGET_QOS_DEPTH = 200
+"""Keep-last depth of ``target_pose`` (2 s of hardware_sim's poses): deeper than
 ``joint_states``' queue, so that after a stall of the executor the target stamped before the
 oldest joint state still waiting is still there to take (:meth:`ForceEstimator._take_targets`)."""
 
@@ -167,6 +176,7 @@ _SOURCE_TEXT = {
     FROM_MOTOR: "input torque from the motor (slider travelling)",
     OPEN: "gripper open (slider on its left stop): input torque taken as 0",
 }
+LOCK_NOT_OBSERVED = "input torque unknown: lock not observed"
 
 
 class ForceEstimator(RefusedChangesLogged, Node):
@@ -203,6 +213,7 @@ class ForceEstimator(RefusedChangesLogged, Node):
             raise ConfigurationError(f"the UMLM parameters are refused: {error}") from error
         self.estimator = self.stamped.estimator
         self.last_estimate: ForceEstimate | None = None
+        self.withheld = 0  # estimates not published: an input torque unknown
         self._held_since: list[int | None] = [None, None]
         self._last_diagnostics: tuple[int, tuple] | None = None
 
@@ -221,7 +232,11 @@ class ForceEstimator(RefusedChangesLogged, Node):
         # first; _take_targets takes those still queued behind it.
         self._target_sub = self.create_subscription(
             PoseStamped, TARGET_POSE_TOPIC, self._on_target_pose, target_qos)
-        self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_states, qos)
+        joint_qos = QoSProfile(depth=JOINT_STATES_QOS_DEPTH,
+                               reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.VOLATILE)
+        self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_states,
+                                 joint_qos)
         self.get_logger().info(
             f"estimating with {self._contact_text()}, gripper group "
             f"{self.params.gripper_group!r}, free-closing torque "
@@ -230,7 +245,8 @@ class ForceEstimator(RefusedChangesLogged, Node):
     def on_exit(self) -> None:
         """Log the estimates made, the messages dropped and the late targets (on the way out)."""
         rclpy.logging.get_logger(NODE_NAME).info(
-            f"{self.estimates} estimates; dropped {dict(self.rejected) or 'none'}; "
+            f"{self.estimates} estimates; {self.withheld} withheld (input torque unknown); "
+            f"dropped {dict(self.rejected) or 'none'}; "
             f"{self.stamped.late_targets} late {TARGET_POSE_TOPIC}")
 
     @property
@@ -306,14 +322,19 @@ class ForceEstimator(RefusedChangesLogged, Node):
         result = self._parse_or_drop(JOINT_STATES_TOPIC, self.stamped.estimate, msg)
         if result is None:
             return
+        known = result.estimate.known
         try:
-            self._publish(result)
+            if known:  # else no estimate: no number rather than a wrong one
+                self._publish(result)
             self._diagnose(result.estimate, result.stamp_ns)
         except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
             self.health.error(f"publishing the estimate failed: {error!r}")
             self.get_logger().error(f"publishing the estimate failed: {error!r}")
             return
-        self.estimates += 1
+        if known:
+            self.estimates += 1
+        else:
+            self.withheld += 1
         self.last_estimate = result.estimate
 
     # ------------------------------------------------------------------ output
@@ -334,11 +355,20 @@ class ForceEstimator(RefusedChangesLogged, Node):
                 f"holding: input torque held at {finger.input_torque:.3f} N*m since "
                 f"{self._held_since[side] / 1e9:.3f} s (slider on its right stop: the motor "
                 "no longer observes it); forces follow the spring deflections")
+        elif source == UNKNOWN:
+            self._held_since[side] = None
+            level = DiagnosticStatus.WARN
+            bounds = finger.input_torque_bounds
+            message = (
+                f"{LOCK_NOT_OBSERVED} (slider on its right stop, not seen reaching it; the "
+                "springs " + ("allow no input torque" if bounds is None else
+                              f"bound it to [{bounds[0]:.3f}, {bounds[1]:.3f}] N*m")
+                + "): no estimate published")
         else:
             self._held_since[side] = None
             level = DiagnosticStatus.OK
             message = _SOURCE_TEXT[source]
-        if not finger.balanced:
+        if finger.known and not finger.balanced:
             level = DiagnosticStatus.WARN
             message += ("; the balance does not close (balance_residual_Nm): wrong contacts? "
                         f"check {TARGET_POSE_TOPIC}")
@@ -369,7 +399,8 @@ class ForceEstimator(RefusedChangesLogged, Node):
             "slider_state": estimate.slider_state,
             "motor_input_torque_Nm": "not observable" if motor is None else f"{motor:.4f}",
             "grasp_uniformity": f"{estimate.uniformity:.4f}",
-            "estimates": str(self.estimates + 1),
+            "estimates": str(self.estimates + int(estimate.known)),
+            "estimates_withheld": str(self.withheld + int(not estimate.known)),
             f"late_{TARGET_POSE_TOPIC}": str(self.stamped.late_targets),
             **self.health.values(advance=advance),
         }

@@ -12,8 +12,11 @@ node runs on each message. Then:
    estimates were reproduced exactly, how many differ (with the largest difference), how many
    have no joint state in the bag (outside the recorded joint states: the recorder subscribed
    to the topics at different times), and how many joint states have no recorded estimate
-   (the node did not receive them). Those are not fed: the estimator keeps the last
-   observable input torque, so the replay follows only the samples the node estimated.
+   (the node did not receive them, or withheld the estimate: an input torque unknown on the
+   slider's stop). Those are not fed: the estimator keeps the last observable input torque,
+   so the replay follows only the samples the node estimated (a withheld estimate changes
+   nothing in it). A replayed estimate with an unknown input torque is not published either,
+   as in the node.
    Targets are fed in stamp order; the estimator pairs each joint state with the newest target
    stamped before it, as the node does. The node's own count of targets that came too late
    (``late_target_pose`` of its last ``/diagnostics``) is printed beside.
@@ -260,9 +263,12 @@ def replay(recording: Recording, params: UMLMParameters,
                 pass  # the node dropped it too
             next_target += 1
         try:
-            replayed[stamp] = stamped.wrench_messages(stamped.estimate(msg))
+            estimate = stamped.estimate(msg)
         except MeasurementError:
             result.refused += 1
+            continue
+        if estimate.estimate.known:  # the node publishes nothing for an unknown input torque
+            replayed[stamp] = stamped.wrench_messages(estimate)
     stamps = [stamp for stamp, _ in estimated]
     first, last = (min(stamps), max(stamps)) if stamps else (0, -1)
     for stamp, by_name in sorted(recording.estimates.items()):
