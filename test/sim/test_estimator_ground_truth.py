@@ -366,3 +366,14 @@ def test_a_missed_lock_gives_no_estimate_instead_of_a_wrong_one(sphere):
                 assert low < held_at_lock < high
         before = [estimate for estimate in run.estimates if estimate.slider_state != RIGHT_STOP]
         assert all(estimate.known for estimate in before)
+
+
+def test_the_quoted_cost_of_holding_whatever_was_observed_last(sphere):
+    """docs/model.md's errors of the estimator before (any last observation held) through lift
+    and hold, by the samples into the stop lost in a stall."""
+    quotes = re.findall(r"(\d) lost\s+([\d.]+)\s+/\s+([\d.]+)\s+/\s+([\d.]+) %", DOCS)
+    assert [int(lost) for lost, *_ in quotes] == [1, 2, 3, 4, 6, 8]
+    for lost, *figures in quotes:
+        run = received(sphere, overflowed(sphere, int(lost)), lock_travel_tolerance=math.inf)
+        achieved = [round(100 * median, 1) for median, _ in median_errors(run, locked(run))]
+        assert achieved == [float(value) for value in figures], lost

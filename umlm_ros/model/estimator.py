@@ -135,9 +135,11 @@ class EstimatorOptions:
     lock_travel_tolerance : float, m
         On the right stop a finger's input torque is held only if it was last observed with
         the slider at most this far short of its stroke (the lock observed); otherwise it is
-        unknown and the finger has no estimate. 1 mm: holding a value observed up to 1 mm
-        short of the stop kept the sphere's median errors within 12.8 / 8.8 / 4.7 %
-        (docs/model.md, "A missed lock"); hardware_sim's slider moves 0.2-0.3 mm per 10 ms
+        unknown and the finger has no estimate. 1 mm: with three samples (0.9 mm) into the
+        stop lost, the sphere's median errors through lift and hold were 6.1 / 12.6 / 3.3 %
+        (12.9 / 5.7 / 2.7 % with none lost); held with four (1.1 mm) lost the middle
+        phalanx's would have been 17.4 % (docs/model.md, "A missed lock"). hardware_sim's
+        slider moves 0.2-0.3 mm per 10 ms
         sample into its stop, so a lock with one to three samples missed is still observed.
         ``inf`` holds whatever was observed last, wherever (the estimator before this option).
     """
