@@ -149,6 +149,17 @@ class Feed:
                       for s in samples]
         self.index = 0
 
+    def cursor(self) -> Feed:
+        """Return a reader of the same messages from the first sample, with its own position.
+
+        Each node gets its own, so that it hears the grasp contiguously: the estimator must
+        see the slider reach its stop, or it withholds the estimates on the stop (its input
+        torque unknown, docs/model.md "A missed lock").
+        """
+        reader = Feed.__new__(Feed)
+        reader.joint_states, reader.poses, reader.index = self.joint_states, self.poses, 0
+        return reader
+
     def next(self, stamp_ns: int) -> tuple[object, object]:
         """Return the next (target_pose, joint_states), stamped ``stamp_ns``."""
         from umlm_ros.nodes.conversions import time_message
@@ -471,11 +482,12 @@ def interleaved(ends: dict[str, Endpoint], feed: Feed, where: str, rate_hz: floa
     warms up (``options.warm_up`` s, not counted) before its first block.
     """
     blocks: dict[str, list[StreamResult]] = {name: [] for name in ends}
+    readers = {name: feed.cursor() for name in ends}  # each hears the grasp in order
     count = max(1, math.ceil(duration_s / options.block - 1e-9))
     for index in range(count):
         length = min(options.block, duration_s - index * options.block)
         for name, endpoint in ends.items():
-            result, stamp = stream(endpoint, feed, name, rate_hz, length, stamp,
+            result, stamp = stream(endpoint, readers[name], name, rate_hz, length, stamp,
                                    options.warm_up if index == 0 else 0.0)
             blocks[name].append(result)
     return [merge(f"{name}, {where}", parts) for name, parts in blocks.items()], stamp
