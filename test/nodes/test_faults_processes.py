@@ -187,20 +187,27 @@ def test_restarted_planner_and_estimator_leave_the_cycle_undisturbed_and_a_drop_
     print(f'estimator killed in LIFT: degraded on /diagnostics {at - killed_at:.2f} s later '
           f'({values["phase"]})')
     assert suite.phases == CYCLE_NAMES  # nothing else happened: no FAULT, no second cycle
-    # The estimator started again is used again.
+    # The estimator started again in HOLD has not seen the slider reach its stop: the input
+    # torque is unknown there, so it says so and publishes no estimate (before, it began from
+    # tau1 = 0 and the cycle used about 64 N against 97 N simulated); the cycle stays
+    # degraded, on the kinematic guards.
     restarted_at = time.monotonic()
     restart(suite, ESTIMATOR, estimator_command)
 
+    def not_observed():
+        return [s for s in watch.status if s[0] > restarted_at
+                and s[2].startswith('input torque unknown: lock not observed')]
+
     def used_again():
         return [s for s in watch.status if s[0] > restarted_at and s[1] == DiagnosticStatus.OK
-                and s[3]['force_estimate'] == 'available' and s[3]['grasp_force'] != 'none']
+                and s[3].get('force_estimate') == 'available']
 
-    suite.spin_until(used_again, what='the estimate used again')
-    at, _, message, values = used_again()[0]
-    print(f'estimator restarted in HOLD: used again {at - restarted_at:.2f} s later, '
-          f'grasp force {values["grasp_force"]} N')
-    assert message == 'HOLD' and float(values['grasp_force']) > SETTINGS.hold_force_threshold
+    suite.spin_until(not_observed, what="the restarted estimator's 'lock not observed'")
+    at, level, message, values = not_observed()[0]
+    print(f'estimator restarted in HOLD: {message} ({at - restarted_at:.2f} s later)')
+    assert level == DiagnosticStatus.WARN and values['input_torque_source'] == 'unknown'
     suite.spin_for(1.0)
+    assert not used_again(), used_again()[0]
     assert suite.phases == CYCLE_NAMES
     # The object taken out of the gripper in HOLD: FAULT with the reason.
     answer = suite.call('/umlm/sim/drop_object')
