@@ -50,6 +50,7 @@ class Watch:
     def __init__(self, suite):
         probe = suite.probe
         self.cmd_vel, self.motor, self.joints, self.status, self.planner = [], [], [], [], []
+        self.fingers = []  # force_estimator's left finger statuses
         probe.create_subscription(Twist, '/umlm/cmd_vel', self.cmd_vel.append, 10)
         probe.create_subscription(JointState, '/umlm/motor_command', self.motor.append, 10)
         probe.create_subscription(JointState, '/umlm/joint_states', self.joints.append, 10)
@@ -62,6 +63,9 @@ class Watch:
             if status.name.endswith('phase_manager: phase'):
                 values = {item.key: item.value for item in status.values}
                 self.status.append((time.monotonic(), status.level, status.message, values))
+            elif status.name.endswith('force_estimator: left finger'):
+                values = {item.key: item.value for item in status.values}
+                self.fingers.append((time.monotonic(), status.level, status.message, values))
 
 
 def kill(suite, index):
@@ -195,7 +199,7 @@ def test_restarted_planner_and_estimator_leave_the_cycle_undisturbed_and_a_drop_
     restart(suite, ESTIMATOR, estimator_command)
 
     def not_observed():
-        return [s for s in watch.status if s[0] > restarted_at
+        return [s for s in watch.fingers if s[0] > restarted_at
                 and s[2].startswith('input torque unknown: lock not observed')]
 
     def used_again():
