@@ -243,8 +243,7 @@ class ForceEstimator(RefusedChangesLogged, Node):
             f"{self.options.free_closing_torque:g} N*m")
 
     def on_exit(self) -> None:
-        """Log the estimates made, the messages dropped, the late targets and the estimates
-        withheld (on the way out)."""
+        """Log the estimates made, the messages dropped, the late targets, the withheld ones."""
         rclpy.logging.get_logger(NODE_NAME).info(
             f"{self.estimates} estimates; dropped {dict(self.rejected) or 'none'}; "
             f"{self.stamped.late_targets} late {TARGET_POSE_TOPIC}; {self.withheld} withheld "
