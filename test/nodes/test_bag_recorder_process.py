@@ -130,9 +130,15 @@ def recorder_command(tmp_path, *extra):
                      f'output_dir:={tmp_path}', '-p', 'bag_name:=bag', *extra]
 
 
+ESTIMATE_TOPICS = [f'/umlm/estimated_wrench/{side}_{index}' for side in ('left', 'right')
+                   for index in (1, 2, 3)]
+
+
 def test_the_composed_suite_at_its_rates_is_recorded_without_a_drop(ros_context, tmp_path,
                                                                      processes):
-    """bringup --record, real time, about 5 s: every topic of the suite, closed by SIGTERM."""
+    """bringup --record, real time, about 10 s at 100 Hz: every topic of the suite, closed by
+    SIGTERM; nothing lost by the recorder nor by the estimator (issue 10's load test, counts
+    only: each joint state in the bag has its six estimates)."""
     probe = Probe(ros_context, {'/umlm/joint_states': JointState,
                                 '/umlm/estimated_wrench/left_1': WrenchStamped})
     try:
@@ -141,7 +147,7 @@ def test_the_composed_suite_at_its_rates_is_recorded_without_a_drop(ros_context,
         processes.append(suite)
         probe.spin_until(lambda: all(len(s) > 50 for s in probe.stamps.values()), processes,
                          START_TIMEOUT_S, 'joint_states and estimates')
-        probe.spin_for(4.0)
+        probe.spin_for(9.0)
         code, stderr = stop(suite, signal.SIGTERM)
     finally:
         probe.close()
@@ -152,11 +158,10 @@ def test_the_composed_suite_at_its_rates_is_recorded_without_a_drop(ros_context,
     # In IDLE: the latched phase and planner status, and everything published periodically.
     for topic in SIM_TOPICS + ['/diagnostics', '/umlm/grasp_uniformity', '/umlm/phase',
                                '/umlm/planner/status', '/umlm/markers'] + [
-            f'/umlm/estimated_wrench/{side}_{index}' for side in ('left', 'right')
-            for index in (1, 2, 3)]:
+            *ESTIMATE_TOPICS]:
         assert topic in stamps, (topic, sorted(stamps))
     for topic in SIM_TOPICS:
-        assert len(stamps[topic]) > 300, (topic, len(stamps[topic]))
+        assert len(stamps[topic]) > 800, (topic, len(stamps[topic]))
         assert_every_period(stamps[topic], 10**7, topic)  # 100 Hz, no gap
     assert types['/umlm/phase'] == 'std_msgs/msg/String'
     # The 3-D view (markers, on in bringup) replays from the bag: about 10 arrays a second.
@@ -165,7 +170,18 @@ def test_the_composed_suite_at_its_rates_is_recorded_without_a_drop(ros_context,
     for topic, received in probe.stamps.items():
         recorded = stamps[topic]
         inside = [s for s in received if recorded[0] <= s <= recorded[-1]]
-        assert len(inside) > 300 and set(inside) <= set(recorded), topic
+        assert len(inside) > 800 and set(inside) <= set(recorded), topic
+    # The estimator dropped nothing: over the span where the bag holds both joint states and
+    # estimates (the recorder and the estimator subscribe at their own moments, and stop
+    # with the process), every joint state has its six estimates, once each.
+    joint_states = stamps['/umlm/joint_states']
+    first = max(joint_states[0], *(stamps[topic][0] for topic in ESTIMATE_TOPICS))
+    last = min(joint_states[-1], *(stamps[topic][-1] for topic in ESTIMATE_TOPICS))
+    estimated = [s for s in joint_states if first <= s <= last]
+    assert len(estimated) > 800, len(estimated)
+    for topic in ESTIMATE_TOPICS:
+        inside = [s for s in stamps[topic] if first <= s <= last]
+        assert inside == estimated, (topic, len(inside), len(estimated))
     # The per-topic counts logged on the way out are the bag's.
     for topic in SIM_TOPICS:
         assert f'  {topic}: {len(stamps[topic])}\n' in stderr + '\n', topic
