@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from sensor_msgs.msg import JointState
 
 from umlm_ros.nodes.conversions import (
+    PLAN_NAMES,
     MotorCommand,
     clock_message,
     joint_state_arrays,
@@ -18,6 +19,8 @@ from umlm_ros.nodes.conversions import (
     motor_command_from_joint_state,
     motor_command_message,
     odometry_message,
+    plan_message,
+    plan_values,
     pose_from_message,
     pose_stamped_message,
     quat_wxyz_of,
@@ -156,3 +159,49 @@ def test_pose_from_message_checks_frame_and_values():
     zero.pose.orientation.w = 0.0
     with pytest.raises(MeasurementError, match='zero length'):
         pose_from_message(zero, 'world')
+
+
+# ---------------------------------------------------------------------- round trips (properties)
+FINITE = st.floats(allow_nan=False, allow_infinity=False, width=64)
+STAMPS = st.integers(min_value=0, max_value=10**15)
+JOINT_NAMES = st.lists(st.text(min_size=1, max_size=12), min_size=0, max_size=16, unique=True)
+
+
+@given(STAMPS, JOINT_NAMES.flatmap(lambda names: st.tuples(
+    st.just(names), *[st.lists(FINITE, min_size=len(names), max_size=len(names))] * 3)))
+def test_property_joint_state_round_trips_exactly(stamp_ns, fields):
+    names, position, velocity, effort = fields
+    msg = joint_state_message(stamp_ns, names, np.array(position), velocity, effort)
+    assert stamp_ns_of(msg.header.stamp) == stamp_ns
+    assert joint_state_arrays(msg) == {
+        name: (p, v, e) for name, p, v, e in zip(names, position, velocity, effort,
+                                                 strict=True)}
+
+
+@given(STAMPS, st.lists(FINITE, min_size=3, max_size=3),
+       st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(
+           lambda q: np.linalg.norm(q) > 1e-6))
+def test_property_pose_stamped_round_trips_position_and_quaternion_order(stamp_ns, position,
+                                                                          quat_wxyz):
+    msg = pose_stamped_message(stamp_ns, 'world', np.array(position), np.array(quat_wxyz))
+    back_position, back_quat = pose_from_message(msg, 'world')
+    assert stamp_ns_of(msg.header.stamp) == stamp_ns
+    assert back_position.tolist() == position
+    assert back_quat.tolist() == quat_wxyz  # (w, x, y, z) in, (w, x, y, z) out
+
+
+@given(STAMPS, st.lists(FINITE, min_size=3, max_size=3), st.lists(FINITE, min_size=3,
+                                                                  max_size=3))
+def test_property_wrench_stamped_round_trips(stamp_ns, force, torque):
+    msg = wrench_stamped_message(stamp_ns, 'left_1', np.array(force), torque)
+    assert stamp_ns_of(msg.header.stamp) == stamp_ns
+    assert msg.header.frame_id == 'left_1'
+    assert vector_of(msg.wrench.force).tolist() == force
+    assert vector_of(msg.wrench.torque).tolist() == torque
+
+
+@given(STAMPS, st.lists(FINITE, min_size=len(PLAN_NAMES), max_size=len(PLAN_NAMES)))
+def test_property_plan_round_trips(stamp_ns, values):
+    msg = plan_message(stamp_ns, values)
+    assert stamp_ns_of(msg.header.stamp) == stamp_ns
+    assert plan_values(msg) == dict(zip(PLAN_NAMES, values, strict=True))
