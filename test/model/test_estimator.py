@@ -5,6 +5,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from umlm_ros.model.errors import MeasurementError
 from umlm_ros.model.estimator import (
@@ -474,3 +476,47 @@ def test_a_bad_target_pose_is_refused(params):
 def test_bad_options_are_refused_by_name(field, value, match):
     with pytest.raises(ValueError, match=match):
         EstimatorOptions(**{field: value})
+
+
+# ---------------------------------------------------------------------- properties
+def _finite_estimate(estimate):
+    """Every number of an estimate is finite (the uniformity is NaN, by definition, only when
+    no phalanx touches), forces and stop reactions >= 0."""
+    for finger in estimate.fingers:
+        for values in (finger.forces, finger.contact_distances, finger.stop_torques):
+            assert np.all(np.isfinite(values)), finger
+        assert np.all(finger.forces >= 0.0) and np.all(finger.stop_torques >= 0.0), finger
+        assert math.isfinite(finger.input_torque) and math.isfinite(finger.residual), finger
+    if estimate.motor_input_torque is not None:
+        assert math.isfinite(estimate.motor_input_torque)
+    assert math.isnan(estimate.uniformity) == (not estimate.touching.any())
+
+
+ALPHAS = st.tuples(st.floats(0.0, 2.0), st.floats(-0.3, 1.6), st.floats(-0.3, 1.6))
+
+
+@given(theta0_fraction=st.floats(0.0, 1.0), travel_fraction=st.floats(0.0, 1.0),
+       left=ALPHAS, right=ALPHAS, tau1=st.floats(-1.0, 5.0),
+       slider_force=st.floats(0.0, 400.0), contact=st.sampled_from(["midpoint", "object"]),
+       offset=st.tuples(*[st.floats(-0.1, 0.1)] * 3))
+def test_property_estimate_raises_only_measurement_errors_and_gives_no_nan(
+        kin, params, theta0_fraction, travel_fraction, left, right, tau1, slider_force,
+        contact, offset):
+    """Over the mechanism's topology-2 poses and finger angles in and beyond their stops,
+    the only refusal is a MeasurementError; an estimate that succeeds has no NaN."""
+    low, high = kin.arm.grasping_theta0_interval()
+    theta0 = low + theta0_fraction * (high - low)
+    sample, _ = grasp_sample(kin, theta0, travel_fraction, left, right, tau1=tau1,
+                             slider_force=slider_force)
+    estimator = GripperForceEstimator(params, EstimatorOptions(contact_model=contact))
+    target = None
+    if contact == "object":
+        frames = estimator.finger_frames(theta0, 0.0)
+        centre = 0.5 * (frames[0][0] + frames[1][0]) + np.asarray(offset)
+        target = ObjectGeometry.from_pose("sphere", params.objects, centre, [1, 0, 0, 0])
+    for _ in range(2):  # the second sample starts from the held state the first one left
+        try:
+            estimate = estimator.estimate(sample, target)
+        except MeasurementError:
+            continue
+        _finite_estimate(estimate)

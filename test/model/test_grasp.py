@@ -4,10 +4,13 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from umlm_ros.model import ModelError
 from umlm_ros.model.grasp import (
     DEFAULT_FINGER_CLEARANCE,
+    DEPTH_SEARCH,
     ConvexObject,
     _core_distance,
     grasp_depth,
@@ -155,3 +158,29 @@ def test_rotating_an_object_turns_its_core():
     assert turned.core[:, 1] == pytest.approx(prism.core[:, 0])
     with pytest.raises(ValueError, match='radius'):
         ConvexObject('bad', np.zeros((1, 3)), radius=-1.0)
+
+
+# ---------------------------------------------------------------------- properties
+OBJECTS = st.one_of(
+    st.builds(ConvexObject.sphere, st.floats(0.02, 0.16)),
+    st.builds(ConvexObject.cylinder, st.floats(0.02, 0.14), st.floats(0.02, 0.8),
+              st.tuples(*[st.floats(-1.0, 1.0)] * 3).filter(lambda v: np.linalg.norm(v) > 0.1)),
+    st.builds(lambda side, length: ConvexObject.polytope(
+        pentagonal_prism_vertices(side, length), 'prism'), st.floats(0.02, 0.08),
+        st.floats(0.03, 0.2)),
+)
+
+
+@settings(max_examples=60)  # a scan of the depth range per example
+@given(grasped=OBJECTS, theta0=st.floats(0.69, 1.5), clearance=st.floats(0.0, 0.02))
+def test_property_grasp_depth_refuses_with_value_errors_only_and_clears_the_object(
+        kin, boxes, grasped, theta0, clearance):
+    """Objects of every kind and size over the pre-grasp range: a depth is finite, inside the
+    search range, and clears the object by ``clearance``; the documented refusal (nothing in
+    the range clears it) is a ValueError."""
+    try:
+        depth = grasp_depth(kin, grasped, theta0, clearance)
+    except ValueError:
+        return
+    assert math.isfinite(depth) and DEPTH_SEARCH[0] <= depth <= DEPTH_SEARCH[1], depth
+    assert phalanx_clearance(kin, grasped, theta0, depth, boxes) >= clearance - 1e-9

@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from umlm_ros.model import KinematicsError, loading_cycle_sweep
 
@@ -64,3 +66,29 @@ def test_cycle_sweep_refuses_a_lift_that_does_not_start_below_the_lock(kin, preg
         loading_cycle_sweep(kin, math.radians(60.0), pregrasp_theta1, math.radians(140.0))
     with pytest.raises(KinematicsError, match="descending needs theta1 to rise"):
         loading_cycle_sweep(kin, pregrasp_theta1, math.radians(60.0), math.radians(90.0))
+
+
+# ---------------------------------------------------------------------- properties
+@given(theta1=st.floats(0.99, 4.81), theta0=st.floats(0.6, 1.6),
+       fraction=st.floats(-0.2, 1.2))
+def test_property_the_chain_refuses_with_kinematics_errors_only_and_gives_no_nan(
+        kin, theta1, theta0, fraction):
+    """The lift at any motor angle of the servo range; the grasp at any held theta0 near the
+    arm's range, the motor angle a fraction of its grasping interval there (beyond [0, 1]:
+    outside it). A pose that cannot be assembled is a KinematicsError (the documented domain
+    error); every pose that can be has finite values all along the chain."""
+    try:
+        lifting = kin.arm.solve_lifting(theta1)
+    except KinematicsError:
+        pass
+    else:
+        assert all(np.all(np.isfinite(getattr(lifting, name))) for name in
+                   ('theta0', 'theta2', 'theta4')), lifting
+    try:
+        low, high = kin.arm.grasping_interval(theta0)
+        state = kin.grasp(low + fraction * (high - low), theta0)
+    except KinematicsError:
+        return
+    values = [state.arm.theta0, state.arm.theta2, state.arm.theta4, state.slider_travel,
+              state.gripper.theta9, state.alpha1_free, kin.grasp_input_ratio(state)]
+    assert all(np.all(np.isfinite(value)) for value in values), state

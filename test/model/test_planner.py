@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from umlm_ros.model import ModelError
 from umlm_ros.model.arm import arm_direction
@@ -304,3 +306,48 @@ def test_a_lift_beyond_the_arms_reach_is_refused_in_metres(params, kin, mode):
         planner.plan([0.2, 0.0, 0.3], SPHERE_DEPTH, lift_height=1.2)
     along, across = planner._offsets(SPHERE_DEPTH)
     assert caught.value.bound == pytest.approx(planner.pivot_height + math.hypot(along, across))
+
+
+# ---------------------------------------------------------------------- properties
+GRASPS = st.one_of(st.floats(0.03, 0.2), st.sampled_from(['sphere', 'cylinder']))
+
+
+def _grasp_of(params, grasp):
+    if grasp == 'sphere':
+        return ConvexObject.sphere(params.objects.sphere_diameter)
+    if grasp == 'cylinder':
+        return ConvexObject.cylinder(params.objects.cylinder_diameter,
+                                     params.objects.cylinder_length)
+    return grasp
+
+
+@settings(max_examples=25)  # an object's depth costs a search per fixed-point step
+@given(x=st.floats(-3.0, 3.0), off_plane=st.floats(-1.2, 1.2), z=st.floats(0.1, 0.7),
+       grasp=GRASPS, lift_height=st.floats(0.0, 0.15), clearance=st.floats(0.0, 0.03))
+def test_property_plan_refuses_only_with_planning_errors_and_gives_finite_plans(
+        planner, params, x, off_plane, z, grasp, lift_height, clearance):
+    """Targets all over and beyond the reach: a refusal is a ModelError (UnreachableTarget...),
+    never another exception; a plan is finite and puts the grasp point on the target. The
+    target's y is drawn as a fraction of the clearance (beyond 1: off the arm's plane)."""
+    y = off_plane * clearance
+    try:
+        plan = planner.plan([x, y, z], _grasp_of(params, grasp), lift_height=lift_height,
+                            clearance=clearance)
+    except ModelError:
+        return
+    numbers = [*plan.target, plan.theta0, plan.vehicle_x, plan.theta1_pregrasp,
+               plan.theta1_lock, plan.theta1_lift, plan.theta0_lift, plan.lift_height,
+               plan.grasp_depth]
+    assert all(math.isfinite(value) for value in numbers), plan
+    point = planner.grasp_point(plan.theta0, plan.vehicle_x, plan.grasp_depth)
+    assert np.allclose(point[[0, 2]], [x, z], atol=1e-6), (point, plan)
+
+
+@given(x=st.floats(-4.0, 4.0), z=st.floats(-0.3, 0.9))
+def test_property_paper_plan_refuses_only_with_planning_errors(paper, x, z):
+    try:
+        plan = paper.plan([x, 0.0, z])
+    except ModelError:
+        return
+    assert all(math.isfinite(value) for value in (plan.theta0, plan.vehicle_x,
+                                                 plan.theta1_pregrasp, plan.theta1_lift))
