@@ -1,5 +1,6 @@
 """Finger kinetostatics (Sec. 4): virtual work, energy, closed forms, limits, Figs. 11-12."""
 
+import itertools
 import math
 
 import numpy as np
@@ -8,6 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from umlm_ros.model import FingerKinematics, ModelError
+from umlm_ros.model.estimator import MIN_CONTACT_DISTANCE
 from umlm_ros.model.gripper import link_direction, link_direction_derivative
 from umlm_ros.model.kinetostatics import (
     contact_forces,
@@ -253,3 +255,64 @@ def test_slider_starts_where_the_fingers_receive_no_torque(kin, pregrasp_theta0)
     assert finger_input_torque(kin, state, threshold, 150.0).item() == pytest.approx(0.0,
                                                                                      abs=1e-12)
     assert finger_input_torque(kin, state, 1.5 * threshold, 150.0).item() > 0.0
+
+
+# ---------------------------------------------------------------------- properties
+def _structurally_regular(contacts, stops):
+    """Whether J^T f = q + S lambda can be solved for these unknowns at all: J is lower
+    triangular (a contact moves only with the joints proximal to it), so a stop must stand in
+    for every joint that no contact distal of it loads."""
+    pattern = np.tril(np.arange(1.0, 10.0).reshape(3, 3) ** 0.5)  # a generic lower triangle
+    system = np.zeros((3, 3))
+    system[:, :len(contacts)] = pattern.T[:, contacts]
+    for column, joint in enumerate(stops, start=len(contacts)):
+        system[joint, column] = -1.0
+    return np.linalg.matrix_rank(system) == 3
+
+
+# Every set of 3 unknowns the signature admits: distinct contacts, stops on joints 1 and 2
+# (a repeated stop included: it names no new unknown).
+CONTACT_SETS = [(list(contacts), list(stops)) for n in (1, 2, 3)
+                for contacts in itertools.combinations((0, 1, 2), n)
+                for stops in itertools.product((1, 2), repeat=3 - n)]
+
+
+@given(alpha2=st.floats(-0.2, 1.2), alpha3=st.floats(-0.2, 1.2),
+       fractions=st.tuples(*[st.floats(0.0, 1.0)] * 3), tau1=st.floats(-2.0, 6.0))
+def test_property_forces_are_finite_wherever_the_finger_assembles(
+        finger, params, alpha2, alpha3, fractions, tau1):
+    """Finger angles in and beyond their range, contacts anywhere on the phalanges from the
+    estimator's least distance (MIN_CONTACT_DISTANCE: J is singular at d_i = 0) to the tip:
+    the loops refuse with a ModelError where the finger cannot be assembled, and everywhere
+    else the forces of every contact set that has a unique balance are finite; a set without
+    one is refused with a ModelError."""
+    f = params.finger
+    lengths = np.array([f.l18, f.l19, f.l20])
+    try:
+        jacobian, transmission, torques, _ = _state(finger, params, alpha2, alpha3)
+    except ModelError:
+        return
+    d = np.maximum(np.array(fractions) * lengths, MIN_CONTACT_DISTANCE)
+    jacobian = contact_jacobian(alpha2, alpha3, d, f.l18, f.l19)
+    torques = np.array([tau1, torques[1], torques[2]])
+    assert np.all(np.isfinite(contact_forces(jacobian, transmission, torques)))
+    for contacts, stops in CONTACT_SETS:
+        try:
+            statics = partial_contact_forces(jacobian, transmission, torques, contacts, stops)
+        except ModelError:
+            assert not _structurally_regular(contacts, stops), (contacts, stops)
+            continue
+        assert _structurally_regular(contacts, stops), (contacts, stops)
+        assert np.all(np.isfinite(statics.forces)), (contacts, stops)
+        assert np.all(np.isfinite(statics.stop_torques)), (contacts, stops)
+
+
+@pytest.mark.parametrize(("contacts", "stops"), [([0, 1], [1]), ([0], [1, 1]), ([1], [1, 1])])
+def test_a_contact_set_without_a_unique_balance_is_refused_as_a_model_error(
+        finger, params, contacts, stops):
+    """Regression (found by the property above over every set of 3 unknowns): these sets
+    passed the check and then raised numpy's LinAlgError (a repeated stop was not refused;
+    contacts (0, 1) with the stop at 1 leave the DIP joint unloaded)."""
+    jacobian, transmission, torques, _ = _state(finger, params, 0.3, 0.3)
+    with pytest.raises(ModelError, match=r"contacts \[.*stops"):
+        partial_contact_forces(jacobian, transmission, torques, contacts, stops)

@@ -163,9 +163,17 @@ def partial_contact_forces(
         Joints (1: PIP alpha2, 2: DIP alpha3) resting on their stop at alpha = 0. A stop can
         only push its joint towards closing (lambda >= 0). ``len(contacts) + len(stops)`` must
         be 3.
+
+    Raises
+    ------
+    ModelError
+        For a set that does not name 3 distinct unknowns, or whose balance has no unique
+        solution (a joint that neither a contact distal of it nor a stop loads, such as
+        contacts (0, 1) with the stop at 1: J is lower triangular).
     """
     contacts, stops = list(contacts), list(stops)
-    if len(contacts) + len(stops) != 3 or len(set(contacts)) != len(contacts):
+    if (len(contacts) + len(stops) != 3 or len(set(contacts)) != len(contacts)
+            or len(set(stops)) != len(stops)):
         raise ModelError(
             f"contacts {contacts} and stops {stops} must name 3 distinct unknowns together"
         )
@@ -179,7 +187,14 @@ def partial_contact_forces(
     system[..., :, : len(contacts)] = jacobian_t[..., :, contacts]
     for column, joint in enumerate(stops, start=len(contacts)):
         system[..., joint, column] = -1.0
-    unknowns = np.linalg.solve(system, np.broadcast_to(q, system.shape[:-1])[..., None])[..., 0]
+    try:
+        unknowns = np.linalg.solve(system, np.broadcast_to(q, system.shape[:-1])[..., None])[
+            ..., 0]
+    except np.linalg.LinAlgError as error:
+        message = (f"contacts {contacts} with stops {stops}: the balance J^T f = T^T t + "
+                   "S lambda has no unique solution (a joint that no contact distal of it "
+                   "and no stop loads)")
+        raise ModelError(message) from error
     forces = np.zeros(unknowns.shape)
     stop_torques = np.zeros(unknowns.shape)
     forces[..., contacts] = unknowns[..., : len(contacts)]
