@@ -123,3 +123,32 @@ def test_pipeline_bench_prints_every_part_with_its_baseline():
     assert lines[cycles + 1].split()[-1] in ("yes", "NO")
     assert any(line.startswith("real time, composed per-node at real_time_factor 1")
                for line in lines)
+
+
+def test_load_bench_prints_the_suite_beside_the_recorder_alone_and_the_sweep():
+    # Short runs: the table's shape and the counts' bookkeeping, no verdict on the figures.
+    result = subprocess.run(
+        [sys.executable, str(BENCH / "load.py"), "--quick"],
+        capture_output=True, text=True, timeout=300, check=True,
+    )
+    lines = result.stdout.splitlines()
+    assert lines[0].startswith("UMLM suite load bench,")
+    header = next(i for i, line in enumerate(lines) if line.startswith("run "))
+    for column in ("estimated", "est. drops", "bag msgs", "bag drops", "sim/wall", "growth %"):
+        assert column in lines[header]
+    assert lines[header + 1].startswith("whole suite")
+    assert lines[header + 2].startswith("simulator + recorder alone")
+    assert int(lines[header + 1].split()[2]) > 0  # the estimator answered
+    per_topic = next(i for i, line in enumerate(lines) if line.startswith("per topic"))
+    topics = lines[per_topic + 1:per_topic + 17]
+    assert [line.split(":")[0].strip() for line in topics][:2] == ["/clock",
+                                                                   "/umlm/joint_states"]
+    for line in topics:
+        published, recorded = (int(cell) for cell in line.split(":")[1].split("/"))
+        assert 0 < recorded <= published, line
+    assert any(line.startswith("estimator latency (joint_states published -> estimate")
+               for line in lines)
+    assert any(line.startswith("memory growth over 5 s:") for line in lines)
+    sweep = next(i for i, line in enumerate(lines) if line.strip().startswith("rate Hz"))
+    assert [line.split()[0] for line in lines[sweep + 1:sweep + 3]] == ["100", "1000"]
+    assert lines[-2].startswith("highest publish_rate with zero drops in real time")
