@@ -14,7 +14,9 @@ with the simulator as the only source, idle, for a fixed time; the two share the
    * Estimator drops: a listener in this process (deep queues, raw messages, stamps only)
      hears ``joint_states`` and ``estimated_wrench/right_3`` (the last of a sample's wrenches;
      an estimate carries its joint state's stamp); a joint state heard between the first and
-     the last estimate without its estimate is a drop.
+     the last estimate without its estimate is a drop. The same count over the bag ("in
+     bag") tells the estimator's drops from a listener's: where both agree, the estimator
+     skipped the sample.
    * Bag drops, per topic: ``hardware_sim`` stamps every message with its simulation time and
      publishes every state topic once a period while it has a subscriber (the recorder), so a
      topic's published count over the bag's span is (last - first) / period + 1, and the
@@ -119,6 +121,20 @@ class LoadResult:
         low, high = min(self.estimates), max(self.estimates)
         inside = [s for s in self.joint_sources if low <= s <= high]
         return len(inside), sum(1 for s in inside if s not in self.estimates)
+
+    def estimator_drops_in_bag(self) -> int:
+        """Joint states in the bag between its first and last estimate without one there.
+
+        The second view of :meth:`estimator_drops`: where both agree, the estimator skipped
+        the sample (not this process's listener, nor the recorder, missing its estimate).
+        """
+        joints, estimates = self.bag.get(f"{NAMESPACE}/joint_states"), self.bag.get(
+            ESTIMATE_TOPIC)
+        if not joints or not estimates:
+            return 0
+        recorded = set(estimates)
+        return sum(1 for s in joints if estimates[0] <= s <= estimates[-1]
+                   and s not in recorded)
 
     def bag_drops(self) -> dict[str, tuple[int, int]]:
         """{topic: (published over the bag's span, recorded)} for the stamped topics."""
@@ -230,7 +246,7 @@ def run_suite(name: str, rate_hz: float, duration_s: float, extra: Sequence[str]
 
 
 def _print_suite(results: Sequence[LoadResult], window_s: float) -> None:
-    print(f"{'run':<34}{'estimated':>10}{'est. drops':>11}{'bag msgs':>10}"
+    print(f"{'run':<34}{'estimated':>10}{'est. drops':>11}{'in bag':>7}{'bag msgs':>10}"
           f"{'bag drops':>10}{'sim/wall':>9}{'RSS first MiB':>15}{'RSS last MiB':>14}"
           f"{'growth %':>10}")
     for result in results:
@@ -238,8 +254,8 @@ def _print_suite(results: Sequence[LoadResult], window_s: float) -> None:
         drops = result.bag_drops()
         recorded = sum(count for _, count in drops.values())
         first, last, growth = result.memory_growth(window_s)
-        estimator = (f"{heard:>10}{dropped:>11}" if result.estimates
-                     else f"{'-':>10}{'-':>11}")
+        estimator = (f"{heard:>10}{dropped:>11}{result.estimator_drops_in_bag():>7}"
+                     if result.estimates else f"{'-':>10}{'-':>11}{'-':>7}")
         print(f"{result.name:<34}{estimator}{recorded:>10}{result.bag_dropped():>10}"
               f"{result.sim_over_wall:>9.3f}{first:>15.1f}{last:>14.1f}{growth:>10.2f}")
 
@@ -299,7 +315,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     print()
     print(f"Sweep: the whole suite at each publish_rate for {options.sweep_duration:g} s",
           flush=True)
-    print(f"{'rate Hz':>8}{'estimated':>10}{'est. drops':>11}{'bag msgs':>10}{'bag drops':>10}"
+    print(f"{'rate Hz':>8}{'estimated':>10}{'est. drops':>11}{'in bag':>7}{'bag msgs':>10}"
+          f"{'bag drops':>10}"
           f"{'sim/wall':>9}{'p99 us':>9}  zero drops, real time")
     clean = []
     for rate in options.rates:
@@ -312,7 +329,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         real_time = abs(run.sim_over_wall - 1.0) <= REAL_TIME_TOLERANCE
         if zero and real_time:
             clean.append(rate)
-        print(f"{rate:>8g}{heard:>10}{dropped:>11}{recorded:>10}{run.bag_dropped():>10}"
+        print(f"{rate:>8g}{heard:>10}{dropped:>11}{run.estimator_drops_in_bag():>7}"
+              f"{recorded:>10}{run.bag_dropped():>10}"
               f"{run.sim_over_wall:>9.3f}{p99:>9.0f}  {'yes' if zero else 'NO'}, "
               f"{'yes' if real_time else 'NO'}", flush=True)
     print(f"highest publish_rate with zero drops in real time (sim/wall within "

@@ -134,7 +134,8 @@ def test_load_bench_prints_the_suite_beside_the_recorder_alone_and_the_sweep():
     lines = result.stdout.splitlines()
     assert lines[0].startswith("UMLM suite load bench,")
     header = next(i for i, line in enumerate(lines) if line.startswith("run "))
-    for column in ("estimated", "est. drops", "bag msgs", "bag drops", "sim/wall", "growth %"):
+    for column in ("estimated", "est. drops", "in bag", "bag msgs", "bag drops", "sim/wall",
+                   "growth %"):
         assert column in lines[header]
     assert lines[header + 1].startswith("whole suite")
     assert lines[header + 2].startswith("simulator + recorder alone")
