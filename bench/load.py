@@ -14,7 +14,7 @@ with the simulator as the only source, idle, for a fixed time; the two share the
    * Estimator drops: a listener in this process (deep queues, raw messages, stamps only)
      hears ``joint_states`` and ``estimated_wrench/right_3`` (the last of a sample's wrenches;
      an estimate carries its joint state's stamp); a joint state heard between the first and
-     the last estimate without its estimate is a drop. The same count over the bag ("in
+     the last estimate ("samples") without its estimate is a drop. The same count over the bag ("in
      bag") tells the estimator's drops from a listener's: where both agree, the estimator
      skipped the sample.
    * Bag drops, per topic: ``hardware_sim`` stamps every message with its simulation time and
@@ -246,7 +246,7 @@ def run_suite(name: str, rate_hz: float, duration_s: float, extra: Sequence[str]
 
 
 def _print_suite(results: Sequence[LoadResult], window_s: float) -> None:
-    print(f"{'run':<34}{'estimated':>10}{'est. drops':>11}{'in bag':>7}{'bag msgs':>10}"
+    print(f"{'run':<34}{'samples':>10}{'est. drops':>11}{'in bag':>7}{'bag msgs':>10}"
           f"{'bag drops':>10}{'sim/wall':>9}{'RSS first MiB':>15}{'RSS last MiB':>14}"
           f"{'growth %':>10}")
     for result in results:
@@ -315,7 +315,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     print()
     print(f"Sweep: the whole suite at each publish_rate for {options.sweep_duration:g} s",
           flush=True)
-    print(f"{'rate Hz':>8}{'estimated':>10}{'est. drops':>11}{'in bag':>7}{'bag msgs':>10}"
+    print(f"{'rate Hz':>8}{'samples':>10}{'est. drops':>11}{'in bag':>7}{'bag msgs':>10}"
           f"{'bag drops':>10}"
           f"{'sim/wall':>9}{'p99 us':>9}  zero drops, real time")
     clean = []

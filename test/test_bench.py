@@ -134,12 +134,12 @@ def test_load_bench_prints_the_suite_beside_the_recorder_alone_and_the_sweep():
     lines = result.stdout.splitlines()
     assert lines[0].startswith("UMLM suite load bench,")
     header = next(i for i, line in enumerate(lines) if line.startswith("run "))
-    for column in ("estimated", "est. drops", "in bag", "bag msgs", "bag drops", "sim/wall",
+    for column in ("samples", "est. drops", "in bag", "bag msgs", "bag drops", "sim/wall",
                    "growth %"):
         assert column in lines[header]
     assert lines[header + 1].startswith("whole suite")
     assert lines[header + 2].startswith("simulator + recorder alone")
-    assert int(lines[header + 1].split()[2]) > 0  # the estimator answered
+    assert int(lines[header + 1].split()[2]) > 0  # joint states between two estimates
     per_topic = next(i for i, line in enumerate(lines) if line.startswith("per topic"))
     topics = lines[per_topic + 1:per_topic + 17]
     assert [line.split(":")[0].strip() for line in topics][:2] == ["/clock",
