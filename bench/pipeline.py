@@ -865,10 +865,29 @@ class BenchHosts:
                 self._ip("-n", name, "addr", "add", f"{address}/24", "dev", device)
                 self._ip("-n", name, "link", "set", "lo", "up")
                 self._ip("-n", name, "link", "set", device, "up")
+            self._wait_until_running()
         except BaseException:
             self.__exit__()
             raise
         return self
+
+    def _wait_until_running(self, timeout: float = 10.0) -> None:
+        """Wait until both ends of the link are RUNNING (``ip link``: "state UP").
+
+        The end brought up last turns RUNNING up to a second later, and Fast DDS lists the
+        interfaces once, when a participant is created, leaving out those not RUNNING: a
+        process started in that second stays on the loopback (test/nodes/test_two_hosts.py).
+        """
+        deadline = time.monotonic() + timeout
+        for name, device in zip(self.names, self.devices, strict=True):
+            while True:
+                result = subprocess.run(["ip", "-n", name, "-o", "link", "show", "dev", device],
+                                        capture_output=True, text=True, timeout=30)
+                if re.search(r"\bstate UP\b", result.stdout):
+                    break
+                if time.monotonic() > deadline:
+                    raise OSError(f"{device} on {name} not RUNNING within {timeout} s")
+                time.sleep(0.05)
 
     def __exit__(self, *_exc: object) -> None:
         for name in self.made:

@@ -532,8 +532,17 @@ def test_bad_options_are_refused_by_name(field, value, match):
 # ---------------------------------------------------------------------- properties
 def _finite_estimate(estimate):
     """Every number of an estimate is finite (the uniformity is NaN, by definition, only when
-    no phalanx touches), forces and stop reactions >= 0."""
+    no phalanx touches), forces and stop reactions >= 0; a finger whose input torque is
+    ``unknown`` (on the stop without an observed lock) says so: NaN forces, nothing touching,
+    and the interval of the torque where the balance gives one."""
     for finger in estimate.fingers:
+        if not finger.known:
+            assert np.all(np.isnan(finger.forces)) and not finger.touching.any(), finger
+            assert math.isnan(finger.input_torque), finger
+            if finger.input_torque_bounds is not None:
+                low, high = finger.input_torque_bounds
+                assert math.isfinite(low) and math.isfinite(high) and low <= high, finger
+            continue
         for values in (finger.forces, finger.contact_distances, finger.stop_torques):
             assert np.all(np.isfinite(values)), finger
         assert np.all(finger.forces >= 0.0) and np.all(finger.stop_torques >= 0.0), finger

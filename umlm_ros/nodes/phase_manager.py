@@ -407,7 +407,8 @@ class PhaseManager(RefusedChangesLogged, Node):
     def _publish_diagnostics(self, advance: bool = False) -> None:
         phase = self.phase
         estimator = self.estimator_available()
-        grasp_force = None if self._last is None else self._last.grasp_force
+        # As the guards see it now: none while the estimate is absent (as force_estimate).
+        grasp_force = self._grasp_force() if estimator else None
         status = DiagnosticStatus(name=f"{self.get_name()}: phase", hardware_id="umlm")
         if phase is Phase.FAULT:
             status.level, status.message = DiagnosticStatus.ERROR, f"FAULT: {self.machine.reason}"
