@@ -120,7 +120,8 @@ def test_a_simulator_killed_mid_grasp_trips_the_watchdog_and_a_restarted_one_run
     silent = float(message.split('for ')[1].split(' s')[0])
     # FAULT once the silence passes watchdog_timeout, not before, and promptly after (its timer
     # looks every 50 ms; a generous bound for a loaded machine).
-    assert WATCHDOG_TIMEOUT_S < silent < WATCHDOG_TIMEOUT_S + 1.0, message
+    # The message rounds the silence to 0.01 s: 3.001 s reads 3.00.
+    assert WATCHDOG_TIMEOUT_S <= silent < WATCHDOG_TIMEOUT_S + 1.0, message
     assert to_fault > WATCHDOG_TIMEOUT_S - 0.1, to_fault
     print(f'simulator killed in GRASP: FAULT {to_fault:.2f} s later ({message})')
     # The vehicle stopped and the motor holding where it was.
