@@ -39,7 +39,7 @@
     on every platform, and
     the python3-rosbags key is missing or outdated on several distributions, so declaring them
     would make a workspace-wide `rosdep install` fail. Install them with pip instead:
-      pip install mujoco rosbags mcap
+      pip install mujoco==4.0.1 rosbags mcap   (the version the docs' figures were measured with)
     Once rosdep keys exist on all target platforms, add them here as exec_depend.
   -->
 

@@ -351,8 +351,7 @@ def test_the_quoted_figures_of_a_missed_lock(sphere, label, keep, options):
     """Holding what was observed last, wherever, is what a missed lock cost before
     (docs/model.md, "A missed lock"); a lock seen up to 1 mm short of the stop is held."""
     run = received(sphere, keep(sphere), **options)
-    errors = median_errors(run, locked(run))
-    assert [round(100 * median, 1) for median, _ in errors] == quoted(label)
+    assert_quoted(median_errors(run, locked(run)), label)
     assert all(estimate.known for estimate in run.estimates)
 
 
@@ -387,5 +386,6 @@ def test_the_quoted_cost_of_holding_whatever_was_observed_last(sphere):
     assert [int(lost) for lost, *_ in quotes] == [1, 2, 3, 4, 6, 8]
     for lost, *figures in quotes:
         run = received(sphere, overflowed(sphere, int(lost)), lock_travel_tolerance=math.inf)
-        achieved = [round(100 * median, 1) for median, _ in median_errors(run, locked(run))]
-        assert achieved == [float(value) for value in figures], lost
+        achieved = [100.0 * median for median, _ in median_errors(run, locked(run))]
+        assert np.allclose(achieved, [float(value) for value in figures], rtol=0.0,
+                           atol=QUOTE_TOLERANCE + 1e-9), (lost, achieved, figures)
