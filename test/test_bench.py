@@ -153,3 +153,22 @@ def test_load_bench_prints_the_suite_beside_the_recorder_alone_and_the_sweep():
     sweep = next(i for i, line in enumerate(lines) if line.strip().startswith("rate Hz"))
     assert [line.split()[0] for line in lines[sweep + 1:sweep + 3]] == ["100", "1000"]
     assert lines[-2].startswith("highest publish_rate with zero drops in real time")
+
+
+def test_grasp_envelope_bench_classifies_its_cases_and_draws_the_map(tmp_path):
+    figure = tmp_path / "envelope.png"
+    result = subprocess.run(
+        [sys.executable, str(BENCH / "grasp_envelope.py"), "--seeds", "1", "--diameters",
+         "table1", "--masses", "1", "--hold-time", "0.5", "--jobs", "1", "--figure",
+         str(figure)],
+        capture_output=True, text=True, timeout=300, check=True,
+    )
+    lines = result.stdout.splitlines()
+    assert lines[0].startswith("Grasp envelope in MuJoCo, gripper group B: 8 cases")
+    rows = {line.split("  ")[0]: line for line in lines[3:11]}
+    assert set(rows) == {"irregular seed 0 0.65 kg", "sphere 100 mm 1 kg",
+                         "cylinder 100 mm 1 kg", "sphere 0.52 kg", "cylinder 4.94 kg",
+                         "prism 0.95 kg", "prism 1 kg", "irregular seed 0 1 kg"}
+    assert " held " in rows["sphere 0.52 kg"]
+    assert "irregular seeds: 1 of 1 held (100 %)" in lines
+    assert figure.stat().st_size > 10_000

@@ -53,6 +53,10 @@ class SceneOptions:
     when ``object_pos`` is given; 0: no pedestal.
     With h_base = 0.3 m the open fingertips never come lower than about 0.12 m above the
     ground, so objects stand on a pedestal, as on the paper's target vehicle (y_veh, Eq. 27)."""
+    support_width: float = 0.050
+    """Side of the pedestal's square section, m: narrower than the Table 1 objects (100 mm
+    across, the prism 64 mm), so that the fingers close under them. Under a smaller object
+    the middle phalanges strike it (docs/simulation.md, "The grasp envelope")."""
     grasp_depth: float | None = None
     """Depth of the grasp centre below the bell-crank pivot O3 along -y3, m: where the default
     object's centre sits at the pre-grasp pose. None: the shallowest depth at which the open
@@ -173,7 +177,7 @@ class SceneOptions:
         positive = (
             "motor_torque_limit", "motor_speed_limit",
             "motor_kp", "timestep", "bar_linear_density", "slider_mass", "gripper_link_mass",
-            "palm_mass", "phalanx_density",
+            "palm_mass", "phalanx_density", "support_width",
             "finger_link_mass", "vehicle_force_limit", "vehicle_speed_limit", "impratio",
         )
         for name in positive:

@@ -73,12 +73,13 @@ def add_assets_and_ground(
     )
     top = support_top(builder.assembly.params, options, shape)
     if top > 0.0:
-        builder.note("Pedestal under the object (the target vehicle of Eq. 27): a post "
-                     "50 mm square, narrower than the objects, so that the fingers "
-                     "can close under them.")
+        half = 0.5 * options.support_width
+        builder.note(f"Pedestal under the object (the target vehicle of Eq. 27): a post "
+                     f"{options.support_width * 1e3:g} mm square, narrower than the objects, "
+                     "so that the fingers can close under them.")
         builder.geom(
             WORLD, "environment", name="pedestal", type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[0.025, 0.025, 0.5 * top], pos=[object_pos[0], object_pos[1], 0.5 * top],
+            size=[half, half, 0.5 * top], pos=[object_pos[0], object_pos[1], 0.5 * top],
             rgba=[0.5, 0.4, 0.3, 1.0],
         )
 
