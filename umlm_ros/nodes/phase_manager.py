@@ -368,8 +368,8 @@ class PhaseManager(RefusedChangesLogged, Node):
         return self._answer(response, self._start(), f"started: {self.phase.value}")
 
     def _on_release(self, _request: Trigger.Request, response: Trigger.Response) -> object:
-        if self._last is None:
-            return self._answer(response, "no joint_states yet", "")
+        # The phase first: outside HOLD the answer is the same with or without a measurement
+        # (HOLD is reached on measurements, so it always has one).
         refused = self._run(lambda: self.machine.release(self._last))
         return self._answer(response, refused, f"releasing: {self.phase.value}")
 
