@@ -12,35 +12,26 @@ import math
 import numpy as np
 import pytest
 
+from umlm_ros.sim.calibration import ramp_thresholds
+
 SLIDER_START_TORQUE = 12.6  # N m, Table 1 "compression torque of the spring"
 LIFT_TORQUE = 30.5  # N m, Table 1 "torque required to lift the robotic arm"
 TOLERANCE = 0.15
-# theta0 rise that counts as lifting: the same 1 deg as the loading cycle's phase detection
-# (umlm_ros/sim/cycle.py). In topology 1 the lift is quasi-static under the ramp: the torque
-# it needs grows by about 1.7 % per degree of theta1 (r1 = |d theta0 / d theta1| grows), so the
-# arm rises with the ramp rather than jumping; 1 deg is well clear of the 0.006 deg that the
-# arm moves while it is held.
-LIFT_ANGLE = math.radians(1.0)
-
-
-def _first(condition):
-    indices = np.flatnonzero(condition)
-    return int(indices[0]) if indices.size else None
 
 
 @pytest.fixture(scope="module")
 def thresholds(torque_ramp):
-    slider = np.array([q["slider"] for q in torque_ramp.states])
-    theta0 = np.array([q["theta0"] for q in torque_ramp.states])
-    start = _first(slider > 0.5e-3)
-    lock = _first(slider > torque_ramp.stroke - 0.5e-3)
-    lift = _first(theta0 - torque_ramp.theta0_pregrasp > LIFT_ANGLE)
-    torque = torque_ramp.torque
+    """The ramp's thresholds (umlm_ros.sim.calibration.ramp_thresholds: the slider starts
+    0.5 mm from its left stop, locks within 0.5 mm of its right stop, and the arm lifts at
+    theta0 up by 1 deg, the loading cycle's criterion). In topology 1 the lift is
+    quasi-static under the ramp: the torque it needs grows by about 1.7 % per degree of
+    theta1 (r1 = |d theta0 / d theta1| grows), so the arm rises with the ramp rather than
+    jumping; 1 deg is well clear of the 0.006 deg that the arm moves while it is held."""
+    found = ramp_thresholds(torque_ramp)
     return {
-        "start": None if start is None else torque[start],
-        "lock": None if lock is None else torque[lock],
-        "lift": None if lift is None else torque[lift],
-        "lock_index": lock, "theta0": theta0, "slider": slider,
+        "start": found.start_torque, "lock": found.lock_torque, "lift": found.lift_torque,
+        "lock_index": found.lock_index, "lock_at_stop": found.lock_at_stop,
+        "theta0": torque_ramp.series("theta0"), "slider": torque_ramp.series("slider"),
     }
 
 
@@ -49,6 +40,7 @@ def test_slider_starts_near_the_table_1_compression_torque(thresholds):
 
 
 def test_slider_locks_before_the_arm_lifts(thresholds):
+    assert thresholds["lock_at_stop"]  # at the right stop, not short of it
     assert thresholds["start"] < thresholds["lock"] < thresholds["lift"]
 
 
