@@ -11,6 +11,7 @@ tuned constants varied (docs/simulation.md, "Calibration" and "The three tuned c
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,7 +68,8 @@ class TorqueRamp:
 
 def run_torque_ramp(
     max_torque: float = 40.0, object_name: str = "sphere",
-    params: UMLMParameters | None = None, **options: object,
+    params: UMLMParameters | None = None,
+    ramp_hook: Callable[[UMLMScene], None] | None = None, **options: object,
 ) -> TorqueRamp:
     """Descend to the pre-grasp pose, then ramp the clockwise torque limit from zero.
 
@@ -82,6 +84,10 @@ def run_torque_ramp(
         The grasped object (Table 1).
     params : UMLMParameters, optional
         The mechanism's parameters (default: the packaged config/umlm.yaml, group B).
+    ramp_hook : callable, optional
+        Called with the scene once at the pre-grasp pose before the ramp and after every
+        ramp step: a mechanism that is not in the MJCF can change the model there (e.g. a
+        latch at G, ``design/metamorphosis_sensitivity.py``).
     **options
         :class:`~umlm_ros.sim.scene_options.SceneOptions` fields to override.
     """
@@ -95,10 +101,14 @@ def run_torque_ramp(
     scene.command_motor(position=RAMP_TARGET_THETA1, velocity=scene.peak_speed, effort=0.0)
     torques, states, errors = [], [], []
     torque = 0.0
+    if ramp_hook is not None:
+        ramp_hook(scene)
     while torque < max_torque:
         torque += RAMP_RATE * RAMP_STEP
         scene.command_motor(effort=torque)
         scene.step_for(RAMP_STEP)
+        if ramp_hook is not None:
+            ramp_hook(scene)
         q = scene.joint_positions()
         q["h"] = scene.joint_position("pusher_joint")
         q["left_theta9"] = scene.joint_position("left_theta9_joint")
