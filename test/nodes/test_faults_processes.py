@@ -132,7 +132,7 @@ def test_a_simulator_killed_mid_grasp_trips_the_watchdog_and_a_restarted_one_run
     # The last theta1 phase_manager measured. A SIGKILL can cut the simulator between its writes
     # to two readers, so phase_manager may have one or two samples more than this watch (a CI
     # run held at the sample after the watch's last): measured values move one step per sample.
-    step = max(abs(a - b) for a, b in zip(theta1[-4:], theta1[-3:]))
+    step = max(abs(a - b) for a, b in zip(theta1[-4:], theta1[-3:], strict=False))
     assert (hold.position[0] in theta1[-3:]
             or abs(hold.position[0] - theta1[-1]) <= 2 * step + 1e-9), (hold.position[0],
                                                                         theta1[-3:])
