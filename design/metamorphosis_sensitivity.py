@@ -13,9 +13,13 @@ comes to rest short of it), at which the loaded arm lifts (theta0 up 1 deg), the
 before the lock, and whether the paper's order holds (start, lock, lift, with theta0 held
 within 0.1 deg until the lock).
 
-Run ``python design/metamorphosis_sensitivity.py`` (about a minute: one ramp per row, one
-after another); ``--markdown`` prints the table of docs/simulation.md ("The three tuned
-constants: sensitivity and what to buy"); ``--constant`` runs one constant's rows only.
+``--mechanisms`` also puts a part at G in place of the friction: a one-way clutch that lets the
+arm rise but not fall, and a latch released by the slider at its right stop (with 0 and 4 kg).
+
+Run ``python design/metamorphosis_sensitivity.py`` (about 35 s, 45 s with ``--mechanisms``:
+one ramp per row, one after another); ``--markdown`` prints the tables of docs/simulation.md
+("The three tuned constants: sensitivity and what to buy"); ``--constant`` runs one
+constant's rows only.
 """
 
 from __future__ import annotations
@@ -274,7 +278,9 @@ def verdict(case: Case) -> str:
     """Whether the paper's order holds and, if not, why (one line)."""
     found = case.thresholds
     if found is None:
-        return "does not assemble: the gripper input passes its dead point"
+        if case.error is not None and "dead point" in case.error:
+            return "does not assemble: the gripper input passes its dead point"
+        return f"does not assemble: {case.error}"
     if found.start_index is None:
         if found.lift_index is not None:
             return "no: the arm lifted before the slider moved"
