@@ -22,7 +22,7 @@ REQUIREMENTS := requirements/venv.txt
 # pip prints one harmless warning per package for this machine's absent extra index dirs.
 PIP_FILTER := grep -v 'is ignored: it is neither a file nor a directory' || true
 
-LINT_PATHS := $(wildcard umlm_ros test bench launch setup.py)
+LINT_PATHS := $(wildcard umlm_ros test bench design launch setup.py)
 BENCH_CMD ?= $(PY) -m bench
 
 .PHONY: venv demo report figures test test-thorough lint bench clean distclean
