@@ -70,6 +70,8 @@ figures: $(STAMP)
 	$(PY) -m umlm_ros.tools.optimize_gripper --objective robust --particles 100 --max-iter 100 \
 	    --restarts 20 --group-name fig13_robust --output-dir $$tmp/pso --quiet >> $$tmp/pso.log; \
 	cp $$tmp/pso/*.png $$out/; \
+	echo "figures: the grasp envelope (bench/grasp_envelope.py, about 90 s)"; \
+	$(PY) bench/grasp_envelope.py --figure $$out/grasp_envelope.png > $$tmp/envelope.log; \
 	for object in $(FIGURE_OBJECTS); do \
 	  for group in A B; do \
 	    echo "figures: loading_cycle, the $$object with gripper group $$group"; \

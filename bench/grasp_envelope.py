@@ -13,7 +13,9 @@ The cases, with the shipped gripper group (``gripper_group`` of the params files
 * the Table 1 objects at their own size and every mass of the grid (the prism and the irregular
   object's seed 0 too) and at Table 1's mass: where each stops being held, and why.
 
-Printed: one row per case and a summary per family; ``--figure PATH`` writes the map (PNG),
+Printed: one row per case (the object's rise at the end and at most, its slip in the hold, the
+slider's travel when the arm lifted against the 21.4 mm stroke, the motor's peak torque
+against its 60 N*m, why) and a summary per family; ``--figure PATH`` writes the map (PNG),
 ``--markdown`` prints the tables for docs/simulation.md. Cases run in ``--jobs`` processes
 (the machine's cores). Run: ``python bench/grasp_envelope.py`` or ``make bench``.
 """
@@ -81,13 +83,18 @@ def _mm(value: float) -> str:
 
 
 def row(outcome: GraspOutcome) -> list[str]:
-    """Return one table row: case, outcome, lift, peak lift, slip (mm), peak torque (N*m), why."""
+    """Return one table row of ``outcome``.
+
+    Its cells: case, outcome, lift, peak lift, slip, slider at the lift (mm), peak torque
+    (N*m), why.
+    """
     torque = "-" if outcome.peak_torque != outcome.peak_torque else f"{outcome.peak_torque:.1f}"
     return [outcome.case.label, outcome.outcome, _mm(outcome.lift), _mm(outcome.peak_lift),
-            _mm(outcome.slip), torque, outcome.detail]
+            _mm(outcome.slip), _mm(outcome.slider_at_lift), torque, outcome.detail]
 
 
-HEADER = ["case", "outcome", "lift mm", "peak lift mm", "slip mm", "peak torque N*m", "why"]
+HEADER = ["case", "outcome", "lift mm", "peak lift mm", "slip mm", "slider at lift mm",
+          "peak torque N*m", "why"]
 
 
 def format_table(rows: list[list[str]], markdown: bool) -> str:

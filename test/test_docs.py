@@ -325,3 +325,35 @@ def test_every_image_the_readme_shows_is_in_the_repository():
     assert "docs/figures/sphere/forces_one_finger.png" in images
     for image in images:
         assert (ROOT / image).is_file(), image
+
+
+def test_grasp_envelope_rows_match_the_simulator():
+    """docs/simulation.md's irregular seeds: four rows rerun, and the summary counts them."""
+    import importlib.util
+    import sys
+
+    from umlm_ros.model.parameters import default_config_path
+    from umlm_ros.sim.envelope import EnvelopeCase, run_case
+
+    spec = importlib.util.spec_from_file_location(
+        "grasp_envelope", ROOT / "bench" / "grasp_envelope.py")
+    bench = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = bench
+    try:
+        spec.loader.exec_module(bench)
+    finally:
+        del sys.modules[spec.name]
+    text = (ROOT / "docs" / "simulation.md").read_text()
+    section = text.split("## The grasp envelope", 1)[1].split("\n## ", 1)[0]
+    params = load_parameters(default_config_path())
+    mass = params.objects.irregular_mass
+    for seed in (0, 1, 3, 27):  # held, missed, slid out between the fingers, ejected
+        cells = bench.row(run_case(params, EnvelopeCase("irregular", mass, seed=seed)))
+        quoted = _doc_cells(section, [cells[0]])
+        assert len(quoted) == len(cells) == len(bench.HEADER)
+        for index, (got, want) in enumerate(zip(cells, quoted, strict=True)):
+            assert _agree_to_last_digit(got, want), (seed, bench.HEADER[index], got, want)
+    rows = re.findall(r"^\| irregular seed (\d+) [\d.]+ kg \| ([a-z ]+) \|", section, re.M)
+    assert [int(seed) for seed, _ in rows] == list(range(32))
+    held = [seed for seed, outcome in rows if outcome == "held"]
+    assert f"{len(held)} of 32" in section and f"seeds {' and '.join(held)}" in section

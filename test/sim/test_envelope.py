@@ -122,6 +122,9 @@ def test_the_table_1_sphere_is_held_in_the_simulator():
     assert outcome.held, outcome
     assert outcome.lift > LIFT_MIN and outcome.slip < SLIP_MAX and outcome.touched
     assert outcome.torque_limit == LIMIT and 0 < outcome.peak_torque <= LIMIT * 1.001
+    # It lifts with the slider on its stop (the paper's order: the arm after the lock).
+    assert outcome.slider_at_lift == pytest.approx(outcome.stroke, abs=0.5e-3)
+    assert outcome.stroke == pytest.approx(0.02136, abs=1e-5)
     assert outcome.case.label == "sphere 0.52 kg"
 
 

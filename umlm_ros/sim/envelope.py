@@ -87,7 +87,9 @@ class GraspOutcome:
 
     ``lift`` is the object's rise at the end of the hold (m), ``peak_lift`` its highest rise
     (m), ``slip`` its largest motion in the palm over the hold (m; NaN without a hold),
-    ``peak_torque`` the largest motor torque (N*m) against ``torque_limit``; ``touched``
+    ``peak_torque`` the largest motor torque (N*m) against ``torque_limit``;
+    ``slider_at_lift`` the slider's travel when the arm lifted (m; NaN if it never did) against
+    its ``stroke`` (m): short of it, the object stopped the fingers before their stop; ``touched``
     whether a phalanx touched the object before the arm lifted; ``sim_time`` the simulated
     time (s). All NaN where the object was not placed.
     """
@@ -100,6 +102,8 @@ class GraspOutcome:
     slip: float = math.nan
     peak_torque: float = math.nan
     torque_limit: float = math.nan
+    slider_at_lift: float = math.nan
+    stroke: float = math.nan
     touched: bool = False
     sim_time: float = math.nan
 
@@ -243,6 +247,8 @@ def run_case(params: UMLMParameters, case: EnvelopeCase, *, hold_time: float = 2
         slip=record.slip(Phase.HOLD) if hold and lift_samples else math.nan,
         peak_torque=float(np.max(np.abs(watch.torques))),
         torque_limit=scene.peak_torque,
+        slider_at_lift=record.joints[lift_samples[0]]["slider"] if lift_samples else math.nan,
+        stroke=float(scene.model.jnt_range[scene.model.joint("slider_joint").id][1]),
         touched=any(watch.touching),
         sim_time=scene.time,
     )
