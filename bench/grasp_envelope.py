@@ -89,8 +89,10 @@ def row(outcome: GraspOutcome) -> list[str]:
     (N*m), why.
     """
     torque = "-" if outcome.peak_torque != outcome.peak_torque else f"{outcome.peak_torque:.1f}"
+    # The slip of an object that has left the hand says nothing: "-".
+    slip = outcome.slip if outcome.outcome in ("held", "slipping") else float("nan")
     return [outcome.case.label, outcome.outcome, _mm(outcome.lift), _mm(outcome.peak_lift),
-            _mm(outcome.slip), _mm(outcome.slider_at_lift), torque, outcome.detail]
+            _mm(slip), _mm(outcome.slider_at_lift), torque, outcome.detail]
 
 
 HEADER = ["case", "outcome", "lift mm", "peak lift mm", "slip mm", "slider at lift mm",

@@ -13,11 +13,11 @@ from std_msgs.msg import UInt8
 from std_srvs.srv import SetBool, Trigger
 
 from umlm_ros.model import UMLMKinematics, load_parameters
+from umlm_ros.model.grasp_poses import GRASP_POSES
 from umlm_ros.model.phases import CYCLE, Phase
 from umlm_ros.nodes.conversions import plan_message
 from umlm_ros.nodes.errors import ConfigurationError
 from umlm_ros.nodes.phase_manager import PhaseManager
-from umlm_ros.sim.objects import GRASP_POSES
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)

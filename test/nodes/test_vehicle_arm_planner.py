@@ -6,11 +6,11 @@ import pytest
 from geometry_msgs.msg import PoseStamped
 from rclpy.parameter import Parameter
 
+from umlm_ros.model.grasp_poses import GRASP_POSES
 from umlm_ros.model.phases import CYCLE
 from umlm_ros.nodes.conversions import PLAN_NAMES, plan_values
 from umlm_ros.nodes.errors import ConfigurationError
 from umlm_ros.nodes.vehicle_arm_planner import VehicleArmPlannerNode
-from umlm_ros.sim.objects import GRASP_POSES
 
 
 def parameters(**values):

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from umlm_ros.model.arm import ArmKinematics
+from umlm_ros.model.grasp_poses import GRASP_POSES
 from umlm_ros.model.parameters import default_config_path, load_parameters
 from umlm_ros.model.phases import Phase
 from umlm_ros.sim.cycle import CycleCommands, CycleRecord, run_loading_cycle
-from umlm_ros.sim.objects import GRASP_POSES
 from umlm_ros.sim.scene import UMLMScene
 
 LIFT_HEIGHT = 0.050  # m, issue 4

@@ -8,11 +8,12 @@ import pytest
 
 from umlm_ros.model import UMLMKinematics, load_parameters
 from umlm_ros.model.grasp import phalanx_clearance
+from umlm_ros.model.grasp_poses import GRASP_POSES, PAPER_PREGRASP
 from umlm_ros.model.objects import irregular_vertices, solid_centroid
 from umlm_ros.model.planner import VehicleArmPlanner
 from umlm_ros.sim.assembly import assemble
 from umlm_ros.sim.mjcf import build_model
-from umlm_ros.sim.objects import GRASP_POSES, OBJECT_NAMES, PAPER_PREGRASP, object_shape
+from umlm_ros.sim.objects import OBJECT_NAMES, object_shape
 from umlm_ros.sim.placement import default_grasp_depth, grasp_centre, grasp_pose, grasped_object
 from umlm_ros.sim.readout import SceneReadout
 from umlm_ros.sim.scene import UMLMScene

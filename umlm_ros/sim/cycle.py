@@ -30,8 +30,8 @@ class CycleCommands:
     """Motor commands of the cycle (angles in rad, speeds in rad/s, torque in N*m, time s).
 
     ``theta1_pregrasp`` and ``theta1_lift`` default (None) to the scene's grasp pose
-    (``UMLMScene.grasp_pose``: the object's entry of ``objects.GRASP_POSES``), and
-    ``torque_limit`` to the motor's peak torque.
+    (``UMLMScene.grasp_pose``: the object's entry of
+    ``umlm_ros.model.grasp_poses.GRASP_POSES``), and ``torque_limit`` to the motor's peak torque.
     """
 
     theta1_pregrasp: float | None = None

@@ -8,7 +8,6 @@ prism is convex, and the irregular object is defined as a convex hull).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,34 +19,6 @@ from umlm_ros.model.objects import irregular_vertices, pentagonal_prism_vertices
 from umlm_ros.model.planar import FloatArray
 
 OBJECT_NAMES = ("sphere", "cylinder", "prism", "irregular")
-
-
-@dataclass(frozen=True)
-class GraspPose:
-    """Motor angles of an object's loading cycle, rad.
-
-    ``theta1_pregrasp`` is the top of the descent (topology 1, slider at its left stop); the
-    default object position puts the object's centre at the grasp centre of that pose.
-    ``theta1_lift`` is where the close-and-lift command goes (below the slider's lock).
-    """
-
-    theta1_pregrasp: float
-    theta1_lift: float
-
-
-PAPER_PREGRASP = GraspPose(math.radians(153.8), math.radians(96.0))
-"""The pre-grasp pose of the errata (theta0 = 56.4 deg, the arm 34 deg below horizontal)."""
-
-GRASP_POSES = {
-    "sphere": PAPER_PREGRASP,
-    "prism": PAPER_PREGRASP,
-    "irregular": PAPER_PREGRASP,
-    "cylinder": GraspPose(math.radians(110.0), math.radians(65.0)),
-}
-"""Each object's grasp pose. The cylinder (600 mm long, 4.94 kg, lying along x) is grasped
-with the arm 18 deg below horizontal (theta0 = 71.6 deg): the fingers close in the plane
-perpendicular to the arm, so at the paper's pose they meet its cross-section 34 deg obliquely
-and slide along it as the arm lifts (docs/simulation.md)."""
 
 
 @dataclass(frozen=True)

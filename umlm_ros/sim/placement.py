@@ -2,7 +2,10 @@
 
 The scene puts the object where the fingers, open at the pre-grasp pose, clear it by
 ``SceneOptions.finger_clearance`` (the model's :func:`umlm_ros.model.grasp.grasp_depth`), on a
-pedestal that brings its centre to that point; or where ``SceneOptions.object_pos`` says.
+pedestal that brings its centre to that point; or where ``SceneOptions.object_pos`` says. The
+pose is the object's entry of the model's grasp-pose table and the point the planner's grasp
+point of that pose (:mod:`umlm_ros.model.grasp_poses`): one place says where an object is
+grasped, for the scene and for the planner.
 """
 
 from __future__ import annotations
@@ -11,11 +14,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from umlm_ros.model import UMLMKinematics, UMLMParameters
+from umlm_ros.model import UMLMKinematics, UMLMParameters, VehicleArmPlanner
 from umlm_ros.model.grasp import ConvexObject, grasp_depth
+from umlm_ros.model.grasp_poses import GraspPose, pregrasp_point
+from umlm_ros.model.grasp_poses import grasp_pose as object_grasp_pose
 from umlm_ros.model.planar import FloatArray
-from umlm_ros.sim.assembly import assemble
-from umlm_ros.sim.objects import GRASP_POSES, GraspPose, ObjectShape, convex_form, object_shape
+from umlm_ros.sim.objects import ObjectShape, convex_form, object_shape
 from umlm_ros.sim.scene_options import SceneOptions
 
 
@@ -30,19 +34,23 @@ def object_position(
 
 def grasp_pose(options: SceneOptions) -> GraspPose:
     """Return the grasp pose of the scene's object, with ``theta1_pregrasp`` if it is set."""
-    pose = GRASP_POSES[options.object_name]
+    pose = object_grasp_pose(options.object_name)
     if options.theta1_pregrasp is None:
         return pose
     return GraspPose(options.theta1_pregrasp, pose.theta1_lift)
 
 
 def grasp_centre(params: UMLMParameters, options: SceneOptions) -> FloatArray:
-    """World point ``grasp_depth`` below O3 along -y3 at the pre-grasp pose, m."""
+    """World point ``grasp_depth`` below O3 along -y3 at the pre-grasp pose, m.
+
+    The planner's grasp point of that pose (:func:`umlm_ros.model.grasp_poses.pregrasp_point`),
+    so that the vehicle_arm_planner, given the object's centre, plans back to the same pose.
+    """
     depth = options.grasp_depth
     if depth is None:
         depth = default_grasp_depth(params, options)
-    pregrasp = assemble(params, grasp_pose(options).theta1_pregrasp, options.vehicle_x)
-    return pregrasp.o3.point(np.array([0.0, -depth]))
+    return pregrasp_point(VehicleArmPlanner(params), grasp_pose(options).theta1_pregrasp,
+                          options.vehicle_x, depth)
 
 
 def grasped_object(shape: ObjectShape, quat_wxyz: Sequence[float]) -> ConvexObject:

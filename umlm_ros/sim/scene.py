@@ -24,9 +24,9 @@ import mujoco
 import numpy as np
 
 from umlm_ros.model import UMLMParameters
+from umlm_ros.model.grasp_poses import PAPER_PREGRASP, GraspPose
 from umlm_ros.sim.errors import SimulationDivergedError
 from umlm_ros.sim.mjcf import build_model
-from umlm_ros.sim.objects import PAPER_PREGRASP, GraspPose
 from umlm_ros.sim.placement import grasp_pose
 from umlm_ros.sim.scene_options import (
     HOME_KEYFRAME,

@@ -77,7 +77,7 @@ class SceneOptions:
     """Motor angle of the initial configuration (topology 1, slider at its left stop)."""
     theta1_pregrasp: float | None = None
     """Pre-grasp motor angle, rad, for the default object position; None takes the object's
-    grasp pose (``objects.GRASP_POSES``: 153.8 deg, the cylinder 110 deg)."""
+    grasp pose (``umlm_ros.model.grasp_poses.GRASP_POSES``: 153.8 deg, the cylinder 110 deg)."""
     vehicle_x: float = 0.0
     """Initial vehicle position along world x, m (within vehicle.travel_min ... travel_max);
     ``vehicle_x_joint`` reads the absolute position."""
