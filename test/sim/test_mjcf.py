@@ -285,3 +285,38 @@ def test_an_including_scene_keeps_its_own_root_defaults(tmp_path):
     assert model.joint('left_alpha2_joint').damping[0] == pytest.approx(
         options.finger_joint_damping)
     assert model.geom('l2').contype == 0
+
+
+def test_the_robot_attaches_to_another_spec_once_its_keyframe_is_removed():
+    """docs/simulation.md's recipe for MjSpec.attach.
+
+    MuJoCo checks the attached spec's keyframe against the host's actuators before it adds the
+    robot's (google-deepmind/mujoco#2102: keyframes on attach are an open question), so the
+    spec with its 'home' key does not attach; without it the robot attaches, and a host that
+    takes the robot's solver options and its home ctrl holds the home pose.
+    """
+    host = mujoco.MjSpec.from_string(
+        '<mujoco><worldbody><body name="door" pos="5 0 1"><joint name="door_hinge"/>'
+        '<geom type="box" size="0.5 0.02 1"/></body></worldbody>'
+        '<actuator><motor name="door_motor" joint="door_hinge"/></actuator></mujoco>')
+    bare = mujoco.MjSpec()
+    with pytest.raises(ValueError, match="Keyframe home has invalid ctrl size"):
+        bare.attach(build_spec(), prefix='umlm_', frame=bare.worldbody.add_frame())
+    robot = build_spec()
+    home = robot.key('home')
+    home_ctrl = np.array(home.ctrl)
+    robot.delete(home)
+    for name in ('timestep', 'impratio', 'integrator', 'cone'):
+        setattr(host.option, name, getattr(robot.option, name))
+    host.attach(robot, prefix='umlm_', frame=host.worldbody.add_frame())
+    model = host.compile()
+    data = mujoco.MjData(model)
+    assert [model.actuator(i).name for i in range(model.nu)] == [
+        'door_motor', 'umlm_theta1_motor', 'umlm_vehicle_x_drive']
+    data.ctrl[1:] = home_ctrl
+    mujoco.mj_forward(model, data)
+    theta1 = float(data.joint('umlm_theta1_joint').qpos[0])
+    assert theta1 == pytest.approx(SceneOptions().theta1_home, abs=1e-9)
+    for _ in range(round(1.0 / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+    assert float(data.joint('umlm_theta1_joint').qpos[0]) == pytest.approx(theta1, abs=0.005)
