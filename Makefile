@@ -55,7 +55,7 @@ report: $(STAMP)
 # cylinder (docs/gripper_design.md), and its figures show it; any other failure stops make.
 FIGURES_DIR := docs/figures
 FIGURE_OBJECTS := sphere cylinder
-FIGURE_CYCLE := --real-time-factor 3 --release --ros-args -p watchdog_timeout:=3.0
+FIGURE_CYCLE := --real-time-factor 1 --release --ros-args -p watchdog_timeout:=3.0
 
 figures: $(STAMP)
 	@start=$$(date +%s); tmp=$$(mktemp -d); trap 'rm -rf "$$tmp"' EXIT; out=$$tmp/figures; \

@@ -10,8 +10,11 @@ from pathlib import Path
 
 import pytest
 
-# A cycle of about 10 simulated seconds in a few wall seconds; the process tests use the same.
-REAL_TIME_FACTOR = '3.0'
+# Real time, the suite's default, where the recorder is measured to lose nothing (bench/load.py).
+# At 3x real time, composed on this 2-core machine, bags lost most messages in 2 of 4 runs (a
+# 24 s cycle's bag held 302 joint states and 378 of its /clock), and the replay and figure tests
+# failed on them.
+REAL_TIME_FACTOR = '1.0'
 # Under a loaded CI machine the 0.5 s default watchdog can trip between two joint states.
 WATCHDOG = ['-p', 'watchdog_timeout:=3.0']
 
