@@ -1,4 +1,4 @@
-"""Search the finger linkage with the springs: no ejection with every transmission angle >= 30 deg.
+"""Search the finger linkage with the springs: no ejection, every transmission angle >= 30 deg.
 
 Issue 11 ("Widen it"). With the configured finger linkage (l20 = 25, l23 = 49 mm, distal link
 angle 80 deg) no PSO design keeps every phalanx pressing over the robust grid, and the linkage's
@@ -16,9 +16,10 @@ Constraints, checked for every candidate:
   finger four-bars (K, N in loop 1, N, S in loop 2; ``FingerKinematics.transmission_angles``)
   on a 25 x 25 grid over alpha2, alpha3 in [0, alpha_max], and the drive coupler l15 on the
   input link l16 over the slider stroke (51 travels);
-* no ejection: every phalanx force at or above the robust objective's floor, 0.1 F_ref with
-  F_ref = tau1 / (l18 + l19 + l20), in each of its 243 scenarios (``RobustGrid``; the contacts
-  sit at 25/50/75 % of the candidate's own phalanges).
+* no ejection: every phalanx force at or above the robust objective's floor in each of its 243
+  scenarios (``RobustGrid``; the contacts sit at 25/50/75 % of the candidate's own phalanges).
+  The floor stays 0.1 F_ref of the configured finger, F_ref = tau1 / (l18 + l19 + l20) =
+  10.7 N, so 1.07 N: a longer l20 lowers its own F_ref and must not lower the bar with it.
 
 What is minimised (the ejection constraint enters as the leading term, since it turned out that
 it cannot be met; see docs/gripper_design.md, "Widening the search"):
@@ -29,10 +30,13 @@ does not assemble scores ``INFEASIBLE``. The optimiser is our PSO
 (:mod:`umlm_ros.model.pso`) with a fixed seed, so a run is reproducible.
 
 Run ``python design/finger_linkage_search.py`` (defaults: seed 0, 300 particles, 150
-generations, about 2 minutes on this 2-core machine); ``--output config`` writes the best as
-``config/linkage_search.yaml`` (group ``linkage30``). That file overrides ``finger:`` too: the
-linkage is shared by all groups, so it must be loaded after config/umlm.yaml and only with its
-own group (A and B under that file would run on the new linkage).
+generations, about 25 s on this 2-core machine). Inside the paper's bounds no candidate reaches
+30 deg (``--largest-angle``, about 17 s: 28.23 deg at most), so with the default floor the
+script says so and exits with status 1. The committed group is
+``--angle-floor 28 --output config``: ``config/linkage_search.yaml``, group ``linkage28``
+(``linkage<floor>``). That file overrides ``finger:`` too: the linkage is shared by all
+groups, so it must be loaded after config/umlm.yaml and only with its own group (A and B do
+not assemble on the new linkage).
 """
 
 from __future__ import annotations

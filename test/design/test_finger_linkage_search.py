@@ -111,3 +111,16 @@ def test_the_documented_run_returns_the_committed_vector(search, problem, commit
                            angle_floor=math.radians(28.0))
     np.testing.assert_allclose(result.x, search.full_vector(committed), rtol=0, atol=1e-12)
     assert result.fun == pytest.approx(55.7333, abs=5e-5)
+
+
+def test_the_script_exits_with_status_1_when_no_candidate_meets_30_deg(search, capsys):
+    assert search.main(['--particles', '30', '--generations', '5']) == 1
+    assert 'no candidate keeps every transmission angle >= 30 deg' in capsys.readouterr().out
+
+
+def test_the_params_file_writer_round_trips_the_committed_group(search, committed, tmp_path):
+    path = tmp_path / 'linkage.yaml'
+    path.write_text(search.params_yaml(search.full_vector(committed), 'a comment', GROUP))
+    again = load_parameters([default_config_path(), path], gripper_group=GROUP)
+    assert again.group == committed.group
+    assert again.finger == committed.finger
