@@ -70,11 +70,13 @@ def cases(params: UMLMParameters, seeds: Sequence[int], diameters: dict[str, Seq
     return found
 
 
-def _run(job: tuple[list[str], str, EnvelopeCase, float]) -> tuple[GraspOutcome, float]:
-    params_files, group, case, hold_time = job
+def _run(job: tuple[list[str], str, EnvelopeCase, float, float | None],
+         ) -> tuple[GraspOutcome, float]:
+    params_files, group, case, hold_time, friction = job
     params = load_parameters(params_files, gripper_group=group)
     started = time.perf_counter()
-    outcome = run_case(params, case, hold_time=hold_time)
+    outcome = run_case(params, case, hold_time=hold_time,
+                       **({} if friction is None else {"friction": friction}))
     return outcome, time.perf_counter() - started
 
 
@@ -211,6 +213,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--masses", type=float, nargs="*", default=list(MASSES),
                         help="the grid's masses, kg (default 1 .. 8)")
     parser.add_argument("--hold-time", type=float, default=2.0, help="s (default 2)")
+    parser.add_argument("--friction", type=float, default=None,
+                        help="phalanx-object friction mu (default: the params' "
+                        "dynamics.static_friction, Table 1's 0.2)")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                         help="worker processes (default: the machine's cores)")
     parser.add_argument("--figure", type=Path, help="write the map to this PNG")
@@ -227,11 +232,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     diameters = DIAMETERS if args.diameters == "all" else {
         name: (getattr(params.objects, f"{name}_diameter"),) for name in DIAMETERS}
     todo = cases(params, range(args.seeds), diameters, args.masses)
+    friction = params.dynamics.static_friction if args.friction is None else args.friction
     print(f"Grasp envelope in MuJoCo, gripper group {group}: {len(todo)} cases in {args.jobs} "
-          f"processes; held: lifted >= 50 mm, held {args.hold_time:g} s, <= 3 mm in the palm",
-          flush=True)
+          f"processes; held: lifted >= 50 mm, held {args.hold_time:g} s, <= 3 mm in the palm; "
+          f"friction {friction:g}", flush=True)
     started = time.perf_counter()
-    jobs = [(params_files, group, case, args.hold_time) for case in todo]
+    jobs = [(params_files, group, case, args.hold_time, args.friction) for case in todo]
     if args.jobs > 1:
         with ProcessPoolExecutor(args.jobs) as pool:
             results = list(pool.map(_run, jobs))
