@@ -22,3 +22,30 @@ settings.register_profile('derandomized', derandomize=True, deadline=None, print
 settings.register_profile('thorough', derandomize=False, deadline=None, print_blob=True,
                           max_examples=5000)
 settings.load_profile('derandomized')
+
+import importlib.util  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture(scope='session')
+def load_script():
+    """Load a script of bench/ or design/ (a path) as a module named after its file.
+
+    The module stays in ``sys.modules`` for the session, where its dataclasses look it up.
+    """
+    loaded = []
+
+    def load(path: Path):
+        spec = importlib.util.spec_from_file_location(Path(path).stem, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = module
+        loaded.append(spec.name)
+        spec.loader.exec_module(module)
+        return module
+
+    yield load
+    for name in loaded:
+        sys.modules.pop(name, None)

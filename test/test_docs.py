@@ -266,21 +266,11 @@ def _agree_to_last_digit(measured: str, quoted: str) -> bool:
     return True
 
 
-def test_grasp_uniformity_table_matches_the_bench():
+def test_grasp_uniformity_table_matches_the_bench(load_script):
     """docs/gripper_design.md's simulator table: the GRASP figures of two rows, recomputed."""
-    import importlib.util
-    import sys
-
     from umlm_ros.model.parameters import default_config_path
 
-    spec = importlib.util.spec_from_file_location(
-        "grasp_uniformity", ROOT / "bench" / "grasp_uniformity.py")
-    bench = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = bench  # dataclasses look their module up
-    try:
-        spec.loader.exec_module(bench)
-    finally:
-        del sys.modules[spec.name]
+    bench = load_script(ROOT / "bench" / "grasp_uniformity.py")
     text = (ROOT / "docs" / "gripper_design.md").read_text()
     section = text.split("## Uniformity in the simulator", 1)[1].split("\n## ", 1)[0]
     names = [f"{top} {bottom}".strip() for top, bottom, _ in bench.COLUMNS]
@@ -327,22 +317,12 @@ def test_every_image_the_readme_shows_is_in_the_repository():
         assert (ROOT / image).is_file(), image
 
 
-def test_grasp_envelope_rows_match_the_simulator():
+def test_grasp_envelope_rows_match_the_simulator(load_script):
     """docs/simulation.md's irregular seeds: four rows rerun, and the summary counts them."""
-    import importlib.util
-    import sys
-
     from umlm_ros.model.parameters import default_config_path
     from umlm_ros.sim.envelope import EnvelopeCase, run_case
 
-    spec = importlib.util.spec_from_file_location(
-        "grasp_envelope", ROOT / "bench" / "grasp_envelope.py")
-    bench = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = bench
-    try:
-        spec.loader.exec_module(bench)
-    finally:
-        del sys.modules[spec.name]
+    bench = load_script(ROOT / "bench" / "grasp_envelope.py")
     text = (ROOT / "docs" / "simulation.md").read_text()
     section = text.split("## The grasp envelope", 1)[1].split("\n## ", 1)[0]
     params = load_parameters(default_config_path())

@@ -1,8 +1,6 @@
 """design/finger_linkage_search.py reproduces config/linkage_search.yaml (gripper_design.md)."""
 
-import importlib.util
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,13 +18,8 @@ GROUP = 'linkage28'
 
 
 @pytest.fixture(scope='module')
-def search():
-    spec = importlib.util.spec_from_file_location('finger_linkage_search', SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up there
-    spec.loader.exec_module(module)
-    yield module
-    del sys.modules[spec.name]
+def search(load_script):
+    return load_script(SCRIPT)
 
 
 @pytest.fixture(scope='module')

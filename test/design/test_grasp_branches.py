@@ -1,8 +1,6 @@
 """design/grasp_branches.py: the figure of docs/model.md agrees with the arm model."""
 
-import importlib.util
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,13 +12,8 @@ SCRIPT = Path(__file__).resolve().parents[2] / 'design' / 'grasp_branches.py'
 
 
 @pytest.fixture(scope='module')
-def script():
-    spec = importlib.util.spec_from_file_location('grasp_branches', SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up there
-    spec.loader.exec_module(module)
-    yield module
-    del sys.modules[spec.name]
+def script(load_script):
+    return load_script(SCRIPT)
 
 
 @pytest.fixture(scope='module')

@@ -1,8 +1,6 @@
 """design/gripper_input_search.py reproduces the configured bell crank (docs/model.md)."""
 
-import importlib.util
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,13 +12,8 @@ SCRIPT = Path(__file__).resolve().parents[2] / 'design' / 'gripper_input_search.
 
 
 @pytest.fixture(scope='module')
-def search():
-    spec = importlib.util.spec_from_file_location('gripper_input_search', SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up there
-    spec.loader.exec_module(module)
-    yield module
-    del sys.modules[spec.name]
+def search(load_script):
+    return load_script(SCRIPT)
 
 
 @pytest.fixture(scope='module')

@@ -6,9 +6,7 @@ script prints for them must be the docs table's row, to the table's precision; a
 the paper's order holds, at 35 N m and with the one-way clutch the arm lifts first.
 """
 
-import importlib.util
 import math
-import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -20,13 +18,8 @@ SECTION = '## The three tuned constants: sensitivity and what to buy'
 
 
 @pytest.fixture(scope='module')
-def script():
-    spec = importlib.util.spec_from_file_location('metamorphosis_sensitivity', SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up there
-    spec.loader.exec_module(module)
-    yield module
-    del sys.modules[spec.name]
+def script(load_script):
+    return load_script(SCRIPT)
 
 
 @pytest.fixture(scope='module')

@@ -56,7 +56,10 @@ class Watch:
         probe.create_subscription(JointState, '/umlm/joint_states', self.joints.append, 10)
         probe.create_subscription(String, '/umlm/planner/status',
                                   lambda msg: self.planner.append(msg.data), LISTEN)
-        probe.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
+        # Deep: /diagnostics carries every node's statuses, and a probe that falls behind under
+        # load must not lose the one it waits for (a full run lost the restarted estimator's
+        # for 60 s behind a depth of 10).
+        probe.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 1000)
 
     def _on_diagnostics(self, msg):
         for status in msg.status:

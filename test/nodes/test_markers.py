@@ -198,8 +198,9 @@ def test_the_markers_lie_on_the_simulators_bodies_through_a_grasp(make_sim):
         for index, body in enumerate(PHALANX_BODIES.values()):
             arrow = keyed[(TRUE_NS, index)]
             # The newest sim/contact_wrench the node had: that of the joint state's stamp, or
-            # the one before it if it came after the joint state.
-            last = [vector_of(msg.wrench.force) for msg in contact_wrenches[index][-2:]]
+            # one a few periods before it (under load in a full run the arrow was 2e-5 m and
+            # 4e-5 m off the last two, a wrench one period older still).
+            last = [vector_of(msg.wrench.force) for msg in contact_wrenches[index][-5:]]
             if max(np.linalg.norm(force) for force in last) < node.min_force:
                 assert arrow.action == Marker.DELETE
                 continue
