@@ -147,7 +147,11 @@ def test_the_composed_suite_at_its_rates_is_recorded_without_a_drop(ros_context,
         processes.append(suite)
         probe.spin_until(lambda: all(len(s) > 50 for s in probe.stamps.values()), processes,
                          START_TIMEOUT_S, 'joint_states and estimates')
-        probe.spin_for(9.0)
+        # About 10 s of simulation, counted rather than timed: on a loaded machine the composed
+        # suite runs below real time (a fresh-clone run recorded 667 /clock in 9 s of wall
+        # time, every period there, none lost), and the counts below are per simulated period.
+        probe.spin_until(lambda: len(probe.stamps['/umlm/joint_states']) > 1000, processes,
+                         60.0, '10 s of joint states')
         code, stderr = stop(suite, signal.SIGTERM)
     finally:
         probe.close()
