@@ -17,14 +17,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from umlm_ros.model import UMLMParameters
+from umlm_ros.model.grasp_poses import PAPER_PREGRASP
 from umlm_ros.sim.scene import UMLMScene
 
 RAMP_RATE = 1.0
 """Rate of the torque ramp, N*m/s: slow against the mechanism's dynamics (tens of ms)."""
 RAMP_STEP = 0.01
 """Time between torque-limit updates and samples, s."""
-PREGRASP_THETA1 = math.radians(153.8)
-"""Motor angle of the pre-grasp pose of the sphere (Table 1), rad."""
+PREGRASP_THETA1 = PAPER_PREGRASP.theta1_pregrasp
+"""Motor angle of the pre-grasp pose of the sphere (Table 1), rad: the errata's pose."""
 DESCENT_TIME = 5.0
 """Time the descent to the pre-grasp pose is given (at 0.5 rad/s), s."""
 RAMP_TARGET_THETA1 = math.radians(60.0)
