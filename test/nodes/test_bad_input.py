@@ -405,6 +405,13 @@ def joint_states(suite, change, back_s=0.0):
     msg = copy.deepcopy(suite.sim_state())
     msg.header.frame_id = MARK
     stamp = stamp_ns_of(msg.header.stamp) - round(back_s * 1e9)
+    if back_s == 0.0:
+        # No older than what the estimator has already estimated: this probe's newest joint
+        # state can be a period or two behind it under load, and a stamp that goes back is
+        # dropped before the fields the case is about are looked at (two CI runs: 17.88 s
+        # against 17.92 s). Still never ahead of the simulator: the estimator's stamps are its.
+        last = suite.nodes['force_estimator'].stamped._last_estimate
+        stamp = max(stamp, 0 if last is None else last[0])
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 10**9)
     # The fields as lists (a message keeps its doubles in array.array), changed, put back.
     fields = {name: list(getattr(msg, name)) for name in ('name', 'position', 'velocity',
