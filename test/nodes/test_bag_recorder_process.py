@@ -197,11 +197,15 @@ def test_one_joint_state_topic_at_1_khz_is_recorded_without_a_drop(ros_context, 
                           'publish_rate:=1000.0', '-p', 'real_time_factor:=1.0'])
     recorder = start(recorder_command(tmp_path, '-p', 'topics:=[joint_states]'))
     processes.extend([sim, recorder])
-    probe = Probe(ros_context, {})
+    probe = Probe(ros_context, {'/umlm/joint_states': JointState})
     try:
         probe.spin_until(lambda: (tmp_path / 'bag' / 'bag.mcap').exists(), processes,
                          START_TIMEOUT_S, 'the bag')
-        probe.spin_for(5.0)
+        # Counted, not timed: below real time (a CI run published 816 in 5 s) the count
+        # asked for below takes longer. The probe hears fewer than were published, if any.
+        heard = len(probe.stamps.get('/umlm/joint_states', []))
+        probe.spin_until(lambda: len(probe.stamps['/umlm/joint_states']) > heard + 3000,
+                         processes, 60.0, '3 s of joint states at 1 kHz')
         code, stderr = stop(recorder)
     finally:
         probe.close()
