@@ -3,7 +3,8 @@
 One loading cycle of scripted motor commands, run twice on the same scene:
 
 * bare: :meth:`UMLMScene.step` in a loop, no ROS. That is ``mj_step`` plus the servo's
-  speed-limited set-point (one line of Python per step), the exact physics the node runs;
+  speed-limited set-point (ramped inside MuJoCo, one call per block), the exact physics the
+  node runs;
   plain ``mujoco.mj_step(nstep=...)`` with the set-point jumping to each target is printed for
   reference;
 * node: ``python -m umlm_ros.nodes.hardware_sim`` as its own process with
@@ -76,16 +77,19 @@ def bare(cycle: list[ScriptedCommand], speed: float, timestep: float, steps: int
 
     The pose is (theta1 in deg, slider travel in mm).
 
-    ``raw`` calls ``mujoco.mj_step`` directly with the servo's ctrl set to each target.
+    ``raw`` calls ``mujoco.mj_step`` directly with the servo's set-point (its activation) put
+    on each target at once, no ramp.
     """
     scene = UMLMScene.from_parameters(timestep=timestep)
     motor = scene.model.actuator("theta1_motor").id
+    setpoint = scene.model.actuator_actadr[motor]
     ends = {}
     started = time.perf_counter()
     for phase in cycle:
         scene.command_motor(position=phase.theta1, velocity=speed)
         if raw:
-            scene.data.ctrl[motor] = phase.theta1
+            scene.data.act[setpoint] = phase.theta1
+            scene.data.ctrl[motor] = 0.0
         chunks = max(1, round(phase.duration / (steps * timestep)))
         for _ in range(chunks):
             if raw:

@@ -172,3 +172,12 @@ def test_grasp_envelope_bench_classifies_its_cases_and_draws_the_map(tmp_path):
     assert " held " in rows["sphere 0.52 kg"]
     assert "irregular seeds: 1 of 1 held (100 %)" in lines
     assert figure.stat().st_size > 10_000
+
+
+def test_gil_stepping_bench_runs_both_ways():
+    result = subprocess.run(
+        [sys.executable, str(BENCH / "gil_stepping.py"), "--periods", "5"],
+        capture_output=True, text=True, timeout=120, check=True,
+    )
+    assert "per step (baseline)" in result.stdout
+    assert "ratio per step / per period:" in result.stdout

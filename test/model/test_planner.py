@@ -289,7 +289,7 @@ def test_an_unknown_mode_is_refused(params):
 
 
 def test_the_planner_uses_the_servo_range_of_the_arm(params, kin):
-    """The same range as the simulator's servo ctrlrange (ArmKinematics.servo_range)."""
+    """The same range as the simulator's servo actrange (ArmKinematics.servo_range)."""
     planner = VehicleArmPlanner(params, kinematics=kin)
     assert planner.servo_range == kin.arm.servo_range()
     low, high = planner.theta0_range()

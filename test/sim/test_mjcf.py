@@ -293,18 +293,18 @@ def test_the_robot_attaches_to_another_spec_once_its_keyframe_is_removed():
     MuJoCo checks the attached spec's keyframe against the host's actuators before it adds the
     robot's (google-deepmind/mujoco#2102: keyframes on attach are an open question), so the
     spec with its 'home' key does not attach; without it the robot attaches, and a host that
-    takes the robot's solver options and its home ctrl holds the home pose.
+    takes the robot's solver options and its home act (the servo's set-point) holds the home pose.
     """
     host = mujoco.MjSpec.from_string(
         '<mujoco><worldbody><body name="door" pos="5 0 1"><joint name="door_hinge"/>'
         '<geom type="box" size="0.5 0.02 1"/></body></worldbody>'
         '<actuator><motor name="door_motor" joint="door_hinge"/></actuator></mujoco>')
     bare = mujoco.MjSpec()
-    with pytest.raises(ValueError, match="Keyframe home has invalid ctrl size"):
+    with pytest.raises(ValueError, match="Keyframe home has invalid act size"):
         bare.attach(build_spec(), prefix='umlm_', frame=bare.worldbody.add_frame())
     robot = build_spec()
     home = robot.key('home')
-    home_ctrl = np.array(home.ctrl)
+    home_ctrl, home_act = np.array(home.ctrl), np.array(home.act)
     robot.delete(home)
     for name in ('timestep', 'impratio', 'integrator', 'cone'):
         setattr(host.option, name, getattr(robot.option, name))
@@ -314,6 +314,7 @@ def test_the_robot_attaches_to_another_spec_once_its_keyframe_is_removed():
     assert [model.actuator(i).name for i in range(model.nu)] == [
         'door_motor', 'umlm_theta1_motor', 'umlm_vehicle_x_drive']
     data.ctrl[1:] = home_ctrl
+    data.act[:] = home_act  # the door's motor has no activation: the servo's is the only one
     mujoco.mj_forward(model, data)
     theta1 = float(data.joint('umlm_theta1_joint').qpos[0])
     assert theta1 == pytest.approx(SceneOptions().theta1_home, abs=1e-9)

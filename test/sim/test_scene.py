@@ -206,6 +206,55 @@ def test_speed_limit_moves_the_set_point_at_the_commanded_speed():
     assert scene.motor_setpoint - start == pytest.approx(0.1 + 0.2, rel=1e-6)
 
 
+def ramp_by_single_steps(scene, target, speed, steps):
+    """The servo ramp as UMLMScene stepped it before: set-point moved in Python, one step per
+    mj_step call; returns the set-point after each step."""
+    import mujoco
+
+    motor = scene.model.actuator('theta1_motor').id
+    adr = scene.model.actuator_actadr[motor]
+    max_move = speed * scene.timestep
+    scene.data.ctrl[motor] = 0.0
+    setpoints = []
+    for _ in range(steps):
+        gap = target - scene.data.act[adr]
+        scene.data.act[adr] = target if abs(gap) <= max_move else (
+            scene.data.act[adr] + math.copysign(max_move, gap))
+        mujoco.mj_step(scene.model, scene.data)
+        setpoints.append(float(scene.data.act[adr]))
+    return setpoints
+
+
+@pytest.mark.parametrize('block', [1, 7, 20, 333])
+def test_stepping_in_blocks_is_bit_for_bit_the_step_by_step_ramp(block):
+    """The set-point ramps inside MuJoCo (intvelocity, actearly) and lands on the target
+    exactly: any block size gives the trajectory of a ramp moved one step at a time, up and
+    down, landing between two blocks or inside one."""
+    ours, theirs = UMLMScene.from_parameters(), UMLMScene.from_parameters()
+    home = ours.motor_setpoint
+    for target, speed in ((home + 0.2337, 1.9), (home + 0.03, 0.7), (home + 0.1, 2.0)):
+        ours.command_motor(position=target, velocity=speed)
+        steps = 800
+        expected = ramp_by_single_steps(theirs, target, speed, steps)
+        done = 0
+        while done < steps:
+            ours.step(min(block, steps - done))
+            done = min(done + block, steps)
+            assert ours.motor_setpoint == expected[done - 1]
+        assert ours.motor_setpoint == target
+        assert np.array_equal(ours.data.qpos, theirs.data.qpos)
+        assert np.array_equal(ours.data.qvel, theirs.data.qvel)
+
+
+def test_a_zero_speed_holds_the_set_point_short_of_the_target():
+    scene = UMLMScene.from_parameters()
+    start = scene.motor_setpoint
+    scene.command_motor(position=start + 0.5, velocity=0.0)
+    scene.step(100)
+    assert scene.motor_setpoint == start
+    assert scene.motor_target == pytest.approx(start + 0.5)
+
+
 def test_a_diverged_state_is_reported():
     scene = UMLMScene.from_parameters()
     scene.data.qvel[0] = float('nan')

@@ -1,4 +1,4 @@
-"""The servo range in the scene (issue 8): the actuator's ctrlrange is
+"""The servo range in the scene (issue 8): the actuator's actrange (its set-point's range) is
 ``ArmKinematics.servo_range()``, targets beyond it are clamped, and the arm comes back from
 both ends. Before, a target at the crank's dead point (4.833 rad) jammed the arm there: lifting
 it out needed more torque than the motor's 60 N m (docs/simulation.md, "The servo range")."""
@@ -33,12 +33,12 @@ def arm(params):
     return UMLMKinematics(params).arm
 
 
-def _ctrlrange(scene):
-    return tuple(scene.model.actuator_ctrlrange[scene.model.actuator(MOTOR_ACTUATOR).id])
+def _servo_range(scene):
+    return tuple(scene.model.actuator_actrange[scene.model.actuator(MOTOR_ACTUATOR).id])
 
 
-def test_ctrlrange_is_the_model_servo_range(scene, arm):
-    assert _ctrlrange(scene) == pytest.approx(arm.servo_range(), abs=1e-12)
+def test_actrange_is_the_model_servo_range(scene, arm):
+    assert _servo_range(scene) == pytest.approx(arm.servo_range(), abs=1e-12)
 
 
 def _visit_and_return(scene, target):
@@ -47,7 +47,7 @@ def _visit_and_return(scene, target):
     Returns the theta1 extremes of the visit (rad), the theta1 after the return (rad) and
     the largest motor torque over the last 0.5 s of the return (N m).
     """
-    low, high = _ctrlrange(scene)
+    low, high = _servo_range(scene)
     middle = 0.5 * (low + high)
     scene.reset()
     scene.command_motor(position=middle, velocity=scene.peak_speed)
@@ -72,7 +72,7 @@ def _visit_and_return(scene, target):
     ids=["high end", "beyond the high end", "low end", "beyond the low end"],
 )
 def test_the_arm_comes_back_from_each_end_of_the_servo_range(scene, arm, params, target, end):
-    low, high = _ctrlrange(scene)
+    low, high = _servo_range(scene)
     position = {"high": high, "low": low}.get(target, target)
     (lowest, highest), back, torque = _visit_and_return(scene, position)
     assert scene.motor_target == pytest.approx(0.5 * (low + high))
@@ -87,11 +87,11 @@ def test_the_arm_comes_back_from_each_end_of_the_servo_range(scene, arm, params,
 
 
 def test_a_target_at_the_dead_point_jams_the_arm(arm, params):
-    """Why the range ends short of the dead point: with the old ctrlrange (topology 1's reach
+    """Why the range ends short of the dead point: with the old range (topology 1's reach
     at the right stop, up to 4.833 rad) the arm stays at the dead point, the motor saturated."""
     scene = UMLMScene.from_parameters(object_name="sphere")
     motor = scene.model.actuator(MOTOR_ACTUATOR).id
-    scene.model.actuator_ctrlrange[motor] = arm.lifting_interval(params.arm.theta4_right_stop)
+    scene.model.actuator_actrange[motor] = arm.lifting_interval(params.arm.theta4_right_stop)
     scene.command_motor(position=100.0)
     scene.step_for(MOVE_TIME)
     scene.command_motor(position=math.radians(60.0))

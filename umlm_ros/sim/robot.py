@@ -497,9 +497,12 @@ def add_actuators_sensors_keyframe(builder: SpecBuilder) -> None:
     builder.note(
         f"Motor at joint A: position servo (kp {options.motor_kp:.6g} N*m/rad, kv "
         f"{options.motor_kv:.6g} N*m*s/rad) limited to +-{options.motor_torque_limit:.6g} N*m "
-        "(a 120 W DC motor through a gearbox); the speed limit "
-        f"({options.motor_speed_limit:.6g} rad/s) is applied to the set-point by "
-        "umlm_ros.sim.scene. ctrl is the target theta1 in rad. ctrlrange is the servo range "
+        "(a 120 W DC motor through a gearbox), built as MuJoCo's intvelocity actuator: its "
+        "activation is the servo's set-point theta1 (rad), ctrl is the set-point's speed "
+        f"(rad/s, ctrlrange +-{options.motor_speed_limit:.6g}, the speed limit) and actearly "
+        "makes a step's force use the set-point at the step's end, so the set-point ramps "
+        "towards a target inside MuJoCo and a block of steps is one mj_step call "
+        "(umlm_ros.sim.scene lands it on the target exactly). actrange is the servo range "
         f"ArmKinematics.servo_range() ({math.degrees(ctrl_low):.3f} to "
         f"{math.degrees(ctrl_high):.3f} deg), inside topology 1's reach at both slider stops "
         "and short of the crank's dead point: a target at the dead point itself let the arm "
@@ -508,10 +511,14 @@ def add_actuators_sensors_keyframe(builder: SpecBuilder) -> None:
     joint = mujoco.mjtTrn.mjTRN_JOINT
     robot_class = builder.default(ROBOT_CLASS, WORLD)
     motor = spec.add_actuator(default=robot_class, name=MOTOR_ACTUATOR, trntype=joint,
-                              target="theta1_joint", ctrlrange=[ctrl_low, ctrl_high],
+                              target="theta1_joint",
+                              ctrlrange=[-options.motor_speed_limit, options.motor_speed_limit],
                               forcerange=[-options.motor_torque_limit,
                                           options.motor_torque_limit])
-    motor.set_to_position(kp=options.motor_kp, kv=options.motor_kv)
+    motor.set_to_intvelocity(kp=options.motor_kp, kv=options.motor_kv)
+    motor.actlimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    motor.actrange = [ctrl_low, ctrl_high]
+    motor.actearly = 1
     drive = spec.add_actuator(default=robot_class, name=VEHICLE_ACTUATOR, trntype=joint,
                               target="vehicle_x_joint", ctrlrange=[-options.vehicle_speed_limit,
                                          options.vehicle_speed_limit],
@@ -523,10 +530,11 @@ def add_actuators_sensors_keyframe(builder: SpecBuilder) -> None:
     spec.add_sensor(name="slider_stop_force", type=mujoco.mjtSensor.mjSENS_JOINTLIMITFRC,
                     objtype=mujoco.mjtObj.mjOBJ_JOINT, objname="slider_joint")
     builder.note(
-        "Reset with the key 'home' (mj_resetDataKeyframe): it holds the servo at the initial "
-        "theta1; plain mj_resetData would set ctrl = 0 and swing the crank to theta1 = 0.",
+        "Reset with the key 'home' (mj_resetDataKeyframe): its act holds the servo's "
+        "set-point at the initial theta1 and its ctrl (both speeds) is 0; plain mj_resetData "
+        "would set the set-point to 0 and swing the crank to theta1 = 0.",
     )
-    spec.add_key(name=HOME_KEYFRAME, ctrl=[a.angles["theta1"], 0.0])
+    spec.add_key(name=HOME_KEYFRAME, ctrl=[0.0, 0.0], act=[a.angles["theta1"]])
 
 
 

@@ -8,10 +8,17 @@ without knowing the MJCF::
     scene.step_for(3.0)
     scene.joint_positions()["theta0"], scene.motor_torque(), scene.loop_closure_errors()
 
-The motor is a position servo (MJCF actuator ``theta1_motor``). The MJCF has no velocity
-limit for a servo, so this class moves the servo's set-point towards the commanded target at
-no more than the commanded speed, as a servo drive's profile generator does; the torque limit
-is the actuator's ``forcerange``, clamped to the motor's peak torque.
+The motor is a position servo (MJCF actuator ``theta1_motor``) whose set-point moves towards
+the commanded target at no more than the commanded speed, as a servo drive's profile generator
+does. The set-point is the actuator's activation (an ``intvelocity`` actuator: ctrl is the
+set-point's speed, ``actearly``), so MuJoCo ramps it and a block of steps is one ``mj_step``
+call; this class sets the speed and lands the set-point on the target exactly. The torque
+limit is the actuator's ``forcerange``, clamped to the motor's peak torque.
+
+One call per block matters beside ROS: ``mj_step`` releases the GIL, and a thread that wants
+it back waits for another busy thread's switch interval (5 ms), so a ramp stepped one 0.5 ms
+step per call ran 2000 steps in 10.4 s of wall time beside one busy thread instead of 0.09 s
+(``bench/gil_stepping.py``).
 """
 
 from __future__ import annotations
@@ -94,6 +101,7 @@ class UMLMScene:
         self.peak_torque = float(motor_torque_limit)
         self.peak_speed = float(motor_speed_limit)
         self._motor = model.actuator(MOTOR_ACTUATOR).id
+        self._setpoint = int(model.actuator_actadr[self._motor])
         self._vehicle = model.actuator(VEHICLE_ACTUATOR).id
         self._home = model.key(HOME_KEYFRAME).id
         self._torque_sensor = model.sensor(MOTOR_TORQUE_SENSOR)
@@ -132,7 +140,7 @@ class UMLMScene:
         """Back to the initial configuration (keyframe ``home``), motor holding theta1."""
         mujoco.mj_resetDataKeyframe(self.model, self.data, self._home)
         self.model.actuator_forcerange[self._motor] = (-self.peak_torque, self.peak_torque)
-        self._target = float(self.data.ctrl[self._motor])
+        self._target = float(self.data.act[self._setpoint])
         self._speed = self.peak_speed
         mujoco.mj_forward(self.model, self.data)
 
@@ -222,7 +230,7 @@ class UMLMScene:
         Parameters
         ----------
         position : float, rad, optional
-            Target theta1, clipped to the actuator's ctrlrange (the servo range,
+            Target theta1, clipped to the actuator's actrange (the servo range,
             :meth:`umlm_ros.model.ArmKinematics.servo_range`).
         velocity : float, rad/s, optional
             Speed limit of the set-point, clipped to (0, peak speed].
@@ -239,7 +247,7 @@ class UMLMScene:
             if value is not None and not math.isfinite(value):
                 raise ValueError(f"motor command {name} = {value!r} is not finite")
         if position is not None:
-            low, high = self.model.actuator_ctrlrange[self._motor]
+            low, high = self.model.actuator_actrange[self._motor]
             self._target = float(np.clip(position, low, high))
         if velocity is not None:
             self._speed = float(np.clip(abs(velocity), 0.0, self.peak_speed))
@@ -256,8 +264,8 @@ class UMLMScene:
 
     @property
     def motor_range(self) -> tuple[float, float]:
-        """The servo's range of targets theta1 (the actuator's ctrlrange), rad."""
-        low, high = self.model.actuator_ctrlrange[self._motor]
+        """The servo's range of targets theta1 (the actuator's actrange), rad."""
+        low, high = self.model.actuator_actrange[self._motor]
         return float(low), float(high)
 
     @property
@@ -279,7 +287,7 @@ class UMLMScene:
     @property
     def motor_setpoint(self) -> float:
         """The servo's current set-point (rad): the target reached at the speed limit."""
-        return float(self.data.ctrl[self._motor])
+        return float(self.data.act[self._setpoint])
 
     # ------------------------------------------------------------------ stepping
     def step(self, count: int = 1) -> None:
@@ -291,21 +299,17 @@ class UMLMScene:
             If the state stops being finite.
         """
         data, model = self.data, self.model
-        max_move = self._speed * model.opt.timestep
         before = self._instability_count()
-        remaining = count
-        while remaining > 0:
-            setpoint = float(data.ctrl[self._motor])
-            gap = self._target - setpoint
-            if gap == 0.0:  # set-point reached: the rest is one call (the same physics)
-                mujoco.mj_step(model, data, nstep=remaining)
-                break
-            # Move towards the target at the speed limit; land on it exactly.
-            data.ctrl[self._motor] = self._target if abs(gap) <= max_move else (
-                setpoint + math.copysign(max_move, gap)
-            )
-            mujoco.mj_step(model, data)
-            remaining -= 1
+        ramp, lands = self._ramp_steps(count)
+        # The set-point moves at the speed limit (act += ctrl * timestep each step, as MuJoCo
+        # integrates it) ...
+        data.ctrl[self._motor] = math.copysign(self._speed, self._target - self.motor_setpoint)
+        if ramp:
+            mujoco.mj_step(model, data, nstep=ramp)
+        if lands:  # ... then lands on the target exactly and stays there
+            data.act[self._setpoint] = self._target
+            data.ctrl[self._motor] = 0.0
+            mujoco.mj_step(model, data, nstep=count - ramp)
         # MuJoCo resets the state itself when qpos, qvel or qacc stop being finite (and
         # counts a warning), so a finite state after the step does not prove health.
         if self._instability_count() != before or not (
@@ -315,6 +319,23 @@ class UMLMScene:
                 f"the simulation diverged before t = {data.time:.4f} s and MuJoCo reset the "
                 f"state (warnings: {self.warnings()})"
             )
+
+    def _ramp_steps(self, count: int) -> tuple[int, bool]:
+        """Return the whole speed-limit moves among the next ``count`` steps, and whether it lands.
+
+        ``(ramp, lands)``: the first ``ramp`` steps move the set-point by the speed limit; if
+        ``lands``, the next one lands it on the target and the rest stay there. A step lands
+        when its move would reach or pass the target. The moves are added up as MuJoCo adds
+        them, so the landing step is the one a step-by-step ramp would take.
+        """
+        max_move = self._speed * self.model.opt.timestep
+        setpoint, target = self.motor_setpoint, self._target
+        move = math.copysign(max_move, target - setpoint)
+        ramp = 0
+        while ramp < count and abs(target - setpoint) > max_move:
+            setpoint += move
+            ramp += 1
+        return ramp, ramp < count and (max_move > 0.0 or setpoint == target)
 
     def _instability_count(self) -> int:
         warning = mujoco.mjtWarning
