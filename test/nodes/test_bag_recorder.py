@@ -1,6 +1,7 @@
 """bag_recorder in-process: what it records, QoS matching, late topics, its bag read back."""
 
 import datetime
+import time
 import re
 
 import pytest
@@ -320,3 +321,41 @@ def test_diagnostics_give_the_counts_the_rate_and_what_is_not_recorded(recording
     assert values(last)['last_error'].startswith('not recording /umlm/b: it has several types')
     assert values(last)['bag'] == str(rec.recorder.bag_path)
     assert float(values(last)['rate_messages_Hz']) >= 0.0
+
+
+def test_one_callback_writes_every_message_waiting_on_every_topic(recording):
+    """The executor hands over one message per wake-up; the recorder takes the rest that wait
+    (on every topic) in the same callback, each topic in order (issue 10: composed with the
+    simulator, one message per wake-up lost the end of the cycle)."""
+    rec = recording(topics=['/umlm/a', '/umlm/b'])
+    first = rec.publish(String, '/umlm/a', strings('a0'))
+    rec.wait_for_counts({'/umlm/a': 1})
+    second = rec.publish(String, '/umlm/b', strings('b0'))
+    rec.wait_for_counts({'/umlm/b': 1})
+    for index in range(1, 51):
+        first.publish(String(data=f'a{index}'))
+        if index <= 30:
+            second.publish(String(data=f'b{index}'))
+    time.sleep(0.5)  # delivered into the subscriptions' queues (depth 1000)
+    while sum(rec.recorder.counts().values()) == 2:
+        rec.harness.executor.spin_once(timeout_sec=0.1)
+    assert rec.recorder.counts() == {'/umlm/a': 51, '/umlm/b': 31}
+    messages, _ = rec.read()
+    assert [m.data for _, m in messages['/umlm/a']] == [f'a{i}' for i in range(51)]
+    assert [m.data for _, m in messages['/umlm/b']] == [f'b{i}' for i in range(31)]
+
+
+def test_drain_writes_what_is_still_queued_before_the_bag_closes(recording):
+    """On the way out (run_nodes calls it before destroy_node) the recorder spins alone and
+    writes its queues until they stay empty; a closed recorder drains nothing."""
+    rec = recording(topics=['/umlm/a'])
+    publisher = rec.publish(String, '/umlm/a', strings('a0'))
+    rec.wait_for_counts({'/umlm/a': 1})
+    for index in range(1, 41):
+        publisher.publish(String(data=f'a{index}'))
+    time.sleep(0.5)
+    assert rec.recorder.counts() == {'/umlm/a': 1}
+    assert rec.recorder.drain() == 40
+    messages, _ = rec.read()
+    assert [m.data for _, m in messages['/umlm/a']] == [f'a{i}' for i in range(41)]
+    assert rec.recorder.drain() == 0

@@ -16,10 +16,13 @@ with MCAP storage in Jazzy's format (metadata version 8), written with the ``ros
   Every publisher's offered QoS goes into the metadata, so ``ros2 bag play`` latches those
   topics again. Keep-last ``queue_depth`` (1000) lets the writer fall behind for a while
   without a drop.
-- **Time:** a message's bag time is its reception time on the node's clock (system time, or
-  ``/clock`` with ``use_sim_time``), never before the previous message's.
+- **Time:** a message's bag time is its reception time: the middleware's (system time), or
+  ``/clock`` when the recorder takes it with ``use_sim_time``; never before the previous
+  message's.
 - **Closing:** SIGINT and SIGTERM close the bag (the MCAP summary and ``metadata.yaml``) and log
-  the path and the count per topic. After a SIGKILL the MCAP file has every chunk written
+  the path and the count per topic. Before it closes, the recorder writes what is still queued
+  in its subscriptions (:meth:`BagRecorder.drain`, at most 10 s): a recorder that fell behind
+  under load loses nothing it had received. After a SIGKILL the MCAP file has every chunk written
   before it; ``bag_recover`` rewrites it as a complete bag.
 
 Exit codes: 0 after SIGINT or SIGTERM, 2 for a refused parameter (also a bag directory that
@@ -41,9 +44,13 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.exceptions import InvalidHandle
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 from rosbags.interfaces import (
     Connection,
     Qos,
@@ -74,6 +81,10 @@ from umlm_ros.nodes.parameters import NodeParameter, RefusedChangesLogged, decla
 NODE_NAME = "bag_recorder"
 DEFAULT_NAMESPACE = "/umlm"
 OUTSIDE_NAMESPACE = ("/clock", "/diagnostics")
+TAKE_BATCH = 100  # messages taken per topic and round beside the executor's one
+TAKE_ROUNDS = 10  # rounds over the topics per callback at most (bounds a callback's time)
+DRAIN_TIMEOUT_S = 10.0  # longest the recorder writes what is still queued on the way out, s
+DRAIN_QUIET_S = 0.2  # the queues are taken as empty once no message came for this long, s
 """Recorded by default beside every topic under the node's namespace."""
 BAG_NAME_FORMAT = "%Y-%m-%d_%H-%M-%S"
 
@@ -141,6 +152,12 @@ class RecordedTopic:
     qos: QoSProfile
     count: int = 0
     publishers: int = 0  # at the last check of their QoS
+    subscription: Subscription | None = None
+
+
+def _received(info: dict) -> int:
+    """Return the middleware's reception time of a message (system time, ns; 0 if not given)."""
+    return int(info.get("received_timestamp") or 0)
 
 
 def message_class(msgtype: str) -> type:
@@ -337,8 +354,13 @@ class BagRecorder(RefusedChangesLogged, Node):
                 offered_qos_profiles=[offered_qos(profile) for profile in offered])
             entry = RecordedTopic(topic, msgtype, connection, qos, publishers=len(publishers))
             self.recorded[topic] = entry
-        self.create_subscription(cls, topic, lambda data, entry=entry: self._on_message(
-            entry, data), qos, raw=True)
+        # No QoS event handlers: _check_publishers warns of a publisher the subscription
+        # cannot hear, and rclpy's default handlers (two per subscription) are rebuilt into
+        # the wait set at every wake-up, a third of this node's time at 30 topics.
+        entry.subscription = self.create_subscription(
+            cls, topic, lambda data, info, entry=entry: self._on_message(entry, data, info),
+            qos, raw=True,
+            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         self.get_logger().info(
             f"recording {topic} ({msgtype}, {qos.reliability.name.lower()}, "
             f"{qos.durability.name.lower()})")
@@ -372,17 +394,57 @@ class BagRecorder(RefusedChangesLogged, Node):
                 return
 
     # ------------------------------------------------------------------ messages
-    def _on_message(self, entry: RecordedTopic, data: bytes) -> None:
+    def _on_message(self, entry: RecordedTopic, data: bytes, info: dict) -> None:
+        """Write one message, and every message already waiting on any recorded topic.
+
+        The executor hands over one message per subscription per wake-up, and a wake-up costs
+        more than a message (rclpy rebuilds its wait set in Python: about 40 entities here).
+        Composed with the simulator, the recorder took about half of the suite's 2500
+        messages/s that way and fell behind until its queues overflowed; taking what waits in
+        one go (as the executor takes a message: ``Subscription.handle.take_message``) keeps
+        it level. The batch is written in the order the middleware received it, with its
+        reception times (system time), so bag times do not depend on when this thread got
+        to run; with ``use_sim_time`` every message's bag time is ``/clock`` now.
+        """
         try:
-            stamp = max(self.get_clock().now().nanoseconds, self._last_stamp)
             with self._lock:
                 if self.writer.storage is None:
                     return  # closed
-                self.writer.write(entry.connection, stamp, data)
-            self._last_stamp = stamp
-            entry.count += 1
+                batch = [(_received(info), entry, data)]
+                for _ in range(TAKE_ROUNDS):
+                    taken = [item for each in list(self.recorded.values())
+                             for item in self._take_waiting(each)]
+                    if not taken:
+                        break
+                    batch += taken
+                batch.sort(key=lambda item: item[0])  # stable: each topic's order is kept
+                sim_time = self.get_clock().ros_time_is_active
+                now = self.get_clock().now().nanoseconds
+                for received, each, raw in batch:
+                    stamp = max(now if sim_time or received <= 0 else received,
+                                self._last_stamp)
+                    self.writer.write(each.connection, stamp, raw)
+                    self._last_stamp = stamp
+                    each.count += 1
         except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
             self._fail(error)
+
+    def _take_waiting(self, entry: RecordedTopic) -> list[tuple[int, RecordedTopic, bytes]]:
+        """Take up to ``TAKE_BATCH`` messages waiting on ``entry``'s subscription."""
+        subscription = entry.subscription
+        taken: list[tuple[int, RecordedTopic, bytes]] = []
+        if subscription is None:
+            return taken
+        try:
+            with subscription.handle:
+                while len(taken) < TAKE_BATCH:
+                    message = subscription.handle.take_message(subscription.msg_type, True)
+                    if message is None:
+                        break
+                    taken.append((_received(message[1]), entry, message[0]))
+        except InvalidHandle:  # destroyed meanwhile (shutting down)
+            pass
+        return taken
 
     def _fail(self, error: BaseException) -> None:
         if self.failure is None:
@@ -432,6 +494,37 @@ class BagRecorder(RefusedChangesLogged, Node):
         publish_statuses(self, self._diagnostics_pub, [self.diagnostics_status()])
 
     # ------------------------------------------------------------------ shutdown
+    def drain(self, timeout: float = DRAIN_TIMEOUT_S, quiet: float = DRAIN_QUIET_S) -> int:
+        """Write the messages still waiting in the subscriptions; return how many.
+
+        Called on the way out (:func:`umlm_ros.nodes.launching.run_nodes`), once this node's
+        executor has stopped and, composed, after the process's other nodes are gone: what a
+        recorder that fell behind still has queued (up to ``queue_depth`` per topic) goes into
+        the bag instead of being lost with the subscriptions. It spins this node alone until
+        no message came for ``quiet`` seconds, or for ``timeout`` seconds at most (publishers
+        in other processes may go on publishing).
+        """
+        if self.failure is not None or not self.context.ok():
+            return 0
+        if getattr(self, "writer", None) is None or self.writer.storage is None:
+            return 0
+        before = last = sum(self.counts().values())
+        executor = SingleThreadedExecutor(context=self.context)
+        executor.add_node(self)
+        now = time.monotonic()
+        deadline, quiet_since = now + timeout, now
+        try:
+            while now < deadline and now - quiet_since < quiet:
+                executor.spin_once(timeout_sec=quiet / 4)
+                now = time.monotonic()
+                total = sum(self.counts().values())
+                if total != last:
+                    last, quiet_since = total, now
+        finally:
+            executor.remove_node(self)
+            executor.shutdown(timeout_sec=1.0)
+        return last - before
+
     def close(self) -> None:
         """Close the bag: the MCAP summary and metadata.yaml (idempotent)."""
         writer = getattr(self, "writer", None)

@@ -194,11 +194,20 @@ def run_nodes(
         logger.fatal(str(error))
         code = 2
     finally:
+        # On the way out for good: a second signal must not cut a recorder's drain or the
+        # closing of its bag short (the shutdown below is bounded: drain 10 s, joins 2 s).
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         for each in executors:
             each.shutdown(timeout_sec=1.0)
         for thread in spinners:
             thread.join(2.0)
         for node in reversed(nodes):
+            # A node that keeps messages queued (bag_recorder) writes them now, after the
+            # nodes made after it (the publishers, in bringup) are gone.
+            drain = getattr(node, "drain", None)
+            if callable(drain):
+                drain()
             node.destroy_node()
             if getattr(node, "failure", None) is not None:
                 code = 1
