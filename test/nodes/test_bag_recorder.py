@@ -1,8 +1,8 @@
 """bag_recorder in-process: what it records, QoS matching, late topics, its bag read back."""
 
 import datetime
-import time
 import re
+import time
 
 import pytest
 import rclpy

@@ -10,10 +10,10 @@ from pathlib import Path
 
 import pytest
 
-# Real time, the suite's default, where the recorder is measured to lose nothing (bench/load.py).
-# At 3x real time, composed on this 2-core machine, bags lost most messages in 2 of 4 runs (a
-# 24 s cycle's bag held 302 joint states and 378 of its /clock), and the replay and figure tests
-# failed on them.
+# Real time, the suite's default and make demo's. At 3x real time, composed on this 2-core
+# machine, bags lost most messages in 2 of 4 runs (a 24 s cycle's bag held 302 joint states and
+# 378 of its /clock), and the replay and figure tests failed on them; at real time too, until
+# the recorder took every waiting message per callback (docs/interfaces.md, bag_recorder).
 REAL_TIME_FACTOR = '1.0'
 # Under a loaded CI machine the 0.5 s default watchdog can trip between two joint states.
 WATCHDOG = ['-p', 'watchdog_timeout:=3.0']
