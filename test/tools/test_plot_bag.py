@@ -77,7 +77,8 @@ def test_hold_lasts_the_drivers_hold_time(group, series_a, series_b):
     """loading_cycle holds 2 simulated seconds, then asks for the release.
 
     The phases' bag times lag when the recorder falls behind on the 100 Hz topics; timed
-    through /clock, a HOLD of 0.9 s was read from a bag recorded under load.
+    through /clock before the recorder wrote reception times, a HOLD of 0.9 s was read from a bag
+    recorded under load; through the estimator's diagnostics, 1.3 s on a loaded CI machine.
     """
     hold = span({'A': series_a, 'B': series_b}[group], 'HOLD')
     assert 1.9 < hold.end - hold.start < 3.0, hold

@@ -63,6 +63,8 @@ PLAN = "/umlm/plan"
 UNIFORMITY = "/umlm/grasp_uniformity"
 ODOM = "/umlm/odom"
 DIAGNOSTICS = "/diagnostics"
+CLOCK = "/clock"
+"""The simulator's clock: when the bag has it, it times the phases (100 Hz)."""
 ESTIMATOR_STATUS = "force_estimator: "
 """The force estimator's /diagnostics statuses start with this; they carry sim-time stamps."""
 ESTIMATED = "/umlm/estimated_wrench/"
@@ -182,8 +184,9 @@ def _collect(bag: Path) -> dict[str, list[tuple[int, object]]]:
                 raise BagReadError(
                     f"{bag} lacks {len(missing)} topic(s) a recorded loading cycle has (or has "
                     f"no message on them): {', '.join(missing)}")
-            wanted = [c for c in reader.connections if c.topic in counts]
-            out: dict[str, list[tuple[int, object]]] = {topic: [] for topic in REQUIRED_TOPICS}
+            wanted = [c for c in reader.connections if c.topic in counts or c.topic == CLOCK]
+            out: dict[str, list[tuple[int, object]]] = {
+                topic: [] for topic in (*REQUIRED_TOPICS, CLOCK)}
             for connection, timestamp, raw in reader.messages(connections=wanted):
                 out[connection.topic].append(
                     (timestamp, reader.deserialize(raw, connection.msgtype)))
@@ -279,8 +282,13 @@ def read_bag(bag: Path | str) -> CycleSeries:
     bag = Path(bag)
     messages = _collect(bag)
 
-    pairs = [(t, _stamp_s(m.header)) for t, m in messages[DIAGNOSTICS]
-             if any(status.name.startswith(ESTIMATOR_STATUS) for status in m.status)]
+    # Bag (reception) time against simulation time: /clock, 100 Hz, when the bag has it; else
+    # the force estimator's diagnostics (1 Hz of wall time, stamped with its last estimate: it
+    # reads early by the estimator's lag, which on a loaded CI machine put GRASP 1 s early).
+    pairs = [(t, m.clock.sec + 1e-9 * m.clock.nanosec) for t, m in messages[CLOCK]]
+    if len(pairs) < 2:
+        pairs = [(t, _stamp_s(m.header)) for t, m in messages[DIAGNOSTICS]
+                 if any(status.name.startswith(ESTIMATOR_STATUS) for status in m.status)]
     if len(pairs) < 2:
         raise BagReadError(f"{bag}: {DIAGNOSTICS} has {len(pairs)} status(es) of the force "
                            "estimator, which time the phases; at least 2 are needed")
@@ -288,7 +296,7 @@ def read_bag(bag: Path | str) -> CycleSeries:
     pair_sim = np.array([stamp for _, stamp in pairs])
 
     def sim_time(bag_times_ns: Sequence[int]) -> np.ndarray:
-        """Bag (reception) times to simulation times through the estimator's diagnostics, s."""
+        """Bag (reception) times to simulation times (through /clock or the diagnostics), s."""
         return np.interp(np.asarray(bag_times_ns, dtype=float), pair_bag, pair_sim)
 
     joint_msgs = [m for _, m in messages[JOINT_STATES]]
