@@ -53,7 +53,10 @@ class Watch:
         self.fingers = []  # force_estimator's left finger statuses
         probe.create_subscription(Twist, '/umlm/cmd_vel', self.cmd_vel.append, 10)
         probe.create_subscription(JointState, '/umlm/motor_command', self.motor.append, 10)
-        probe.create_subscription(JointState, '/umlm/joint_states', self.joints.append, 10)
+        # Deep too: a restarted simulator at real_time_factor 3 passes the killed one's last
+        # stamp within about 2 s of wall time, and a probe starved that long under load must
+        # still have its first, earlier-stamped joint states.
+        probe.create_subscription(JointState, '/umlm/joint_states', self.joints.append, 1000)
         probe.create_subscription(String, '/umlm/planner/status',
                                   lambda msg: self.planner.append(msg.data), LISTEN)
         # Deep: /diagnostics carries every node's statuses, and a probe that falls behind under
@@ -142,8 +145,12 @@ def test_a_simulator_killed_mid_grasp_trips_the_watchdog_and_a_restarted_one_run
     assert (hold.velocity[0], hold.effort[0]) == (SETTINGS.hold_speed, SETTINGS.hold_torque)
 
     # A new simulator: its clock starts again; reset_fault, then a new cycle to the end.
+    heard_before_restart = len(watch.joints)
     restart(suite, SIM, sim_command)
-    suite.spin_until(lambda: stamp_ns_of(watch.joints[-1].header.stamp) < last_stamp,
+    # Any joint state since then stamped before the killed simulator's last one is the new
+    # simulator's (its clock starts again); not just the newest, which may be past it already.
+    suite.spin_until(lambda: any(stamp_ns_of(msg.header.stamp) < last_stamp
+                                 for msg in watch.joints[heard_before_restart:]),
                      what='joint_states of the new simulator')
     suite.spin_for(0.5)
     assert suite.phases[-1] == 'FAULT'

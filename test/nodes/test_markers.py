@@ -192,7 +192,12 @@ def test_the_markers_lie_on_the_simulators_bodies_through_a_grasp(make_sim):
         drawn_at = vector_of(sphere.pose.position)
         assert any(np.array_equal(drawn_at, vector_of(msg.pose.position))
                    for msg in object_poses[-3:])
-        assert np.linalg.norm(drawn_at - data.xpos[scene.model.body('object').id]) < TOLERANCE
+        # The simulator, flat out, is paused a few periods after that joint state: the object
+        # is where the scene has it now, give or take its motion since the oldest of those poses
+        # (a CI run: 1.7 mm while lifting).
+        now = data.xpos[scene.model.body('object').id]
+        motion = np.linalg.norm(vector_of(object_poses[-3].pose.position) - now)
+        assert np.linalg.norm(drawn_at - now) < TOLERANCE + motion
         assert all(keyed[(ESTIMATED_NS, i)].action == Marker.DELETE for i in range(6))
         drawn = 0
         for index, body in enumerate(PHALANX_BODIES.values()):
