@@ -181,3 +181,16 @@ def test_gil_stepping_bench_runs_both_ways():
     )
     assert "per step (baseline)" in result.stdout
     assert "ratio per step / per period:" in result.stdout
+
+
+def test_wakeups_bench_prints_every_way_with_its_ratio():
+    result = subprocess.run(
+        [sys.executable, str(BENCH / "wakeups.py"), "--duration", "1", "--topics", "3"],
+        capture_output=True, text=True, timeout=300, check=True,
+    )
+    rows = [line for line in result.stdout.splitlines()
+            if line.startswith(("executor (", "no event", "batch"))]
+    assert [row.split()[0] for row in rows] == ["executor", "no", "batch,", "batch,"], rows
+    for row in rows:
+        heard, wakeups = (int(value) for value in row.split()[-7:-5])
+        assert heard > 0 and 0 < wakeups <= heard, row
