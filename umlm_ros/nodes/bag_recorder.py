@@ -44,8 +44,6 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.exceptions import InvalidHandle
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -77,12 +75,11 @@ from umlm_ros.nodes.health import (
 )
 from umlm_ros.nodes.launching import run_nodes
 from umlm_ros.nodes.parameters import NodeParameter, RefusedChangesLogged, declare
+from umlm_ros.nodes.wakeups import SubscriptionBatch, Taken
 
 NODE_NAME = "bag_recorder"
 DEFAULT_NAMESPACE = "/umlm"
 OUTSIDE_NAMESPACE = ("/clock", "/diagnostics")
-TAKE_BATCH = 100  # messages taken per topic and round beside the executor's one
-TAKE_ROUNDS = 10  # rounds over the topics per callback at most (bounds a callback's time)
 DRAIN_TIMEOUT_S = 10.0  # longest the recorder writes what is still queued on the way out, s
 DRAIN_QUIET_S = 0.2  # the queues are taken as empty once no message came for this long, s
 """Recorded by default beside every topic under the node's namespace."""
@@ -126,6 +123,12 @@ PARAMETERS: dict[str, NodeParameter] = {
             "keep-last depth of each subscription: messages that may wait for the writer",
             low=1, high=100000, integer=True,
         ),
+        NodeParameter(
+            "take_period", 0.05,
+            "how often the messages waiting on every topic are taken and written (steady "
+            "time); 0: at each message's arrival. With use_sim_time each arrival is taken, "
+            "so that its bag time is /clock then", unit="s", low=0.0, high=1.0,
+        ),
     )
 }
 
@@ -140,6 +143,7 @@ class BagRecorderConfig:
     chunk_size: int = ROSBAGS_CHUNK_SIZE
     max_chunk_age: float = 0.0
     queue_depth: int = 1000
+    take_period: float = 0.05
 
 
 @dataclass
@@ -153,11 +157,6 @@ class RecordedTopic:
     count: int = 0
     publishers: int = 0  # at the last check of their QoS
     subscription: Subscription | None = None
-
-
-def _received(info: dict) -> int:
-    """Return the middleware's reception time of a message (system time, ns; 0 if not given)."""
-    return int(info.get("received_timestamp") or 0)
 
 
 def message_class(msgtype: str) -> type:
@@ -238,6 +237,13 @@ class BagRecorder(RefusedChangesLogged, Node):
         except ConfigurationError:
             self.destroy_node()
             raise
+        # Taken every take_period (a wake-up per message costs more than writing it), or at
+        # each arrival: with use_sim_time a message's bag time is /clock when it is taken.
+        sim_time = bool(self.get_parameter("use_sim_time").value)
+        self._inputs = SubscriptionBatch(
+            self, on_batch=self._write,
+            period=self.config.take_period if self.config.take_period > 0 and not sim_time
+            else None)
         what = ", ".join(self.config.topics) if self.config.topics is not None else \
             f"every topic under {self._prefix() or '/'}, {', '.join(OUTSIDE_NAMESPACE)}"
         self.get_logger().info(f"recording {what} to {self.bag_path}")
@@ -269,6 +275,7 @@ class BagRecorder(RefusedChangesLogged, Node):
             chunk_size=declare(self, PARAMETERS["chunk_size"]),
             max_chunk_age=declare(self, PARAMETERS["max_chunk_age"]),
             queue_depth=declare(self, PARAMETERS["queue_depth"]),
+            take_period=declare(self, PARAMETERS["take_period"]),
         )
 
     @staticmethod
@@ -357,10 +364,8 @@ class BagRecorder(RefusedChangesLogged, Node):
         # No QoS event handlers: _check_publishers warns of a publisher the subscription
         # cannot hear, and rclpy's default handlers (two per subscription) are rebuilt into
         # the wait set at every wake-up, a third of this node's time at 30 topics.
-        entry.subscription = self.create_subscription(
-            cls, topic, lambda data, info, entry=entry: self._on_message(entry, data, info),
-            qos, raw=True,
-            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+        entry.subscription = self._inputs.subscribe(
+            cls, topic, None, qos, raw=True, default_event_handlers=False, key=entry)
         self.get_logger().info(
             f"recording {topic} ({msgtype}, {qos.reliability.name.lower()}, "
             f"{qos.durability.name.lower()})")
@@ -394,57 +399,34 @@ class BagRecorder(RefusedChangesLogged, Node):
                 return
 
     # ------------------------------------------------------------------ messages
-    def _on_message(self, entry: RecordedTopic, data: bytes, info: dict) -> None:
-        """Write one message, and every message already waiting on any recorded topic.
+    def _write(self, batch: list[Taken]) -> None:
+        """Write one take of messages: every message waiting on any recorded topic.
 
         The executor hands over one message per subscription per wake-up, and a wake-up costs
         more than a message (rclpy rebuilds its wait set in Python: about 40 entities here).
         Composed with the simulator, the recorder took about half of the suite's 2500
         messages/s that way and fell behind until its queues overflowed; taking what waits in
-        one go (as the executor takes a message: ``Subscription.handle.take_message``) keeps
-        it level. The batch is written in the order the middleware received it, with its
-        reception times (system time), so bag times do not depend on when this thread got
-        to run; with ``use_sim_time`` every message's bag time is ``/clock`` now.
+        one go (:class:`~umlm_ros.nodes.wakeups.SubscriptionBatch`) keeps it level. The
+        batch comes in the order the middleware received it, with its reception times
+        (system time), so bag times do not depend on when this thread got to run; with
+        ``use_sim_time`` every message's bag time is ``/clock`` now.
         """
         try:
             with self._lock:
                 if self.writer.storage is None:
                     return  # closed
-                batch = [(_received(info), entry, data)]
-                for _ in range(TAKE_ROUNDS):
-                    taken = [item for each in list(self.recorded.values())
-                             for item in self._take_waiting(each)]
-                    if not taken:
-                        break
-                    batch += taken
-                batch.sort(key=lambda item: item[0])  # stable: each topic's order is kept
                 sim_time = self.get_clock().ros_time_is_active
                 now = self.get_clock().now().nanoseconds
-                for received, each, raw in batch:
+                for item in batch:
+                    each: RecordedTopic = item.topic.key
+                    received = item.received
                     stamp = max(now if sim_time or received <= 0 else received,
                                 self._last_stamp)
-                    self.writer.write(each.connection, stamp, raw)
+                    self.writer.write(each.connection, stamp, item.message)
                     self._last_stamp = stamp
                     each.count += 1
         except Exception as error:  # noqa: BLE001 - nothing escapes an executor callback
             self._fail(error)
-
-    def _take_waiting(self, entry: RecordedTopic) -> list[tuple[int, RecordedTopic, bytes]]:
-        """Take up to ``TAKE_BATCH`` messages waiting on ``entry``'s subscription."""
-        subscription = entry.subscription
-        taken: list[tuple[int, RecordedTopic, bytes]] = []
-        if subscription is None:
-            return taken
-        try:
-            with subscription.handle:
-                while len(taken) < TAKE_BATCH:
-                    message = subscription.handle.take_message(subscription.msg_type, True)
-                    if message is None:
-                        break
-                    taken.append((_received(message[1]), entry, message[0]))
-        except InvalidHandle:  # destroyed meanwhile (shutting down)
-            pass
-        return taken
 
     def _fail(self, error: BaseException) -> None:
         if self.failure is None:

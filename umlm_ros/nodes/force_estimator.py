@@ -14,7 +14,9 @@ stop when the node did not see the slider reach it: the input torque is unknown 
 diagnostics say "input torque unknown: lock not observed"): the work on each message is
 :class:`~umlm_ros.nodes.estimation.StampedEstimator`'s, which ``replay_estimator`` runs over a
 recorded bag, so a replay of the same ``joint_states`` and ``target_pose`` gives the same
-estimates bit for bit. The phase (``phase``) is not read: what the motor observes is decided
+estimates bit for bit. A joint state wakes the node; the targets waiting then are taken and
+kept first (:class:`~umlm_ros.nodes.wakeups.SubscriptionBatch`), so a target alone is read at
+the next joint state. The phase (``phase``) is not read: what the motor observes is decided
 from the measured slider travel.
 
 Parameters: the node's own (:data:`PARAMETERS`) and every UMLM parameter of the packaged
@@ -34,7 +36,6 @@ from collections.abc import Callable, Mapping
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, WrenchStamped
-from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -67,6 +68,7 @@ from umlm_ros.nodes.parameters import (
     declare_umlm_parameters,
 )
 from umlm_ros.nodes.throttle import WarningThrottle
+from umlm_ros.nodes.wakeups import SubscriptionBatch, Taken, create_quiet_publisher, dispatch
 
 NODE_NAME = "force_estimator"
 DEFAULT_NAMESPACE = "/umlm"
@@ -90,7 +92,8 @@ them."""
 TARGET_QOS_DEPTH = 200
 """Keep-last depth of ``target_pose`` (2 s of hardware_sim's poses): deeper than
 ``joint_states``' queue, so that after a stall of the executor the target stamped before the
-oldest joint state still waiting is still there to take (:meth:`ForceEstimator._take_targets`)."""
+oldest joint state still waiting is still there to take (:meth:`ForceEstimator._on_inputs`). The
+targets do not wake the node: they are taken with the next joint state."""
 
 PARAMETERS: dict[str, NodeParameter] = {
     item.name: item
@@ -220,23 +223,27 @@ class ForceEstimator(RefusedChangesLogged, Node):
         qos = QoSProfile(depth=QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
         self._wrench_pubs = [
-            self.create_publisher(WrenchStamped, ESTIMATED_WRENCH_TOPIC.format(name=name), qos)
+            create_quiet_publisher(self, WrenchStamped, ESTIMATED_WRENCH_TOPIC.format(name=name),
+                                   qos)
             for name in WRENCH_NAMES
         ]
         self._wrench_msgs = [WrenchStamped() for _ in WRENCH_NAMES]
-        self._uniformity_pub = self.create_publisher(Float64, GRASP_UNIFORMITY_TOPIC, qos)
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos)
+        self._uniformity_pub = create_quiet_publisher(self, Float64, GRASP_UNIFORMITY_TOPIC, qos)
+        self._diagnostics_pub = create_quiet_publisher(self, DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                                       qos)
         target_qos = QoSProfile(depth=TARGET_QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                                 durability=DurabilityPolicy.VOLATILE)
-        # target_pose first: where both have a message waiting, the executor takes the target
-        # first; _take_targets takes those still queued behind it.
-        self._target_sub = self.create_subscription(
-            PoseStamped, TARGET_POSE_TOPIC, self._on_target_pose, target_qos)
+        # A joint state wakes the node; the targets that wait are taken with it and kept
+        # first (umlm_ros.nodes.wakeups), so a target stamped before a joint state is there
+        # even if it arrived behind it.
+        self._inputs = SubscriptionBatch(self, on_batch=self._on_inputs)
+        self._inputs.subscribe(PoseStamped, TARGET_POSE_TOPIC, self._on_target_pose,
+                               target_qos, key=TARGET_POSE_TOPIC)
         joint_qos = QoSProfile(depth=JOINT_STATES_QOS_DEPTH,
                                reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.VOLATILE)
-        self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_states,
-                                 joint_qos)
+        self._inputs.subscribe(JointState, JOINT_STATES_TOPIC, self._on_joint_states,
+                               joint_qos)
         self.get_logger().info(
             f"estimating with {self._contact_text()}, gripper group "
             f"{self.params.gripper_group!r}, free-closing torque "
@@ -295,29 +302,15 @@ class ForceEstimator(RefusedChangesLogged, Node):
         self.health.received(TARGET_POSE_TOPIC)
         self._parse_or_drop(TARGET_POSE_TOPIC, self.stamped.add_target, msg)
 
-    def _take_targets(self) -> None:
-        """Keep every ``target_pose`` already waiting in the subscription's queue.
+    def _on_inputs(self, batch: list[Taken]) -> None:
+        """Keep every target of a take, then estimate its joint states, each in arrival order.
 
-        The executor hands a subscription's messages over one per wait, in turn with the
-        joint states: after a stall the target stamped before a joint state may still be
-        queued behind it. rclpy has no public take; this is what its executor calls
-        (``Executor._take_subscription``), on this node's own callback thread; about 8 us
-        when nothing waits.
+        A target stamped before a joint state may arrive behind it (another publisher, or the
+        simulator's own order within a period): kept first, it is there for that estimate.
         """
-        subscription = self._target_sub
-        try:
-            with subscription.handle:
-                for _ in range(TARGET_QOS_DEPTH):
-                    taken = subscription.handle.take_message(subscription.msg_type,
-                                                             subscription.raw)
-                    if taken is None:
-                        return
-                    self._on_target_pose(taken[0])
-        except InvalidHandle:  # destroyed on the way out
-            return
+        dispatch(sorted(batch, key=lambda item: item.topic.key != TARGET_POSE_TOPIC))
 
     def _on_joint_states(self, msg: JointState) -> None:
-        self._take_targets()
         self.health.received(JOINT_STATES_TOPIC)
         result = self._parse_or_drop(JOINT_STATES_TOPIC, self.stamped.estimate, msg)
         if result is None:

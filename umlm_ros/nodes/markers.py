@@ -12,8 +12,11 @@ fills the markers. Default namespace ``/umlm``; every name is relative, so
 
 One array per ``joint_states`` message, at most ``marker_rate`` per second of the messages'
 stamps, stamped with that joint state's stamp: a replayed bag (``ros2 bag play``, Foxglove)
-gives the same arrays. There is no ``/tf`` (``tf2_msgs`` is not in the PyPI wheels): every
-marker is in ``world``.
+gives the same arrays. The inputs are taken in one go every ``1/marker_rate`` s of steady time
+(0.1 s at most; :class:`~umlm_ros.nodes.wakeups.SubscriptionBatch`) and handled in the order
+they arrived, so an array may appear up to that long after its joint state, with the same
+content; with ``marker_rate`` 0 each message wakes the node and takes what waits. There is
+no ``/tf`` (``tf2_msgs`` is not in the PyPI wheels): every marker is in ``world``.
 
 Parameters: the node's own (:data:`PARAMETERS`) and every UMLM parameter of the packaged
 ``config/umlm.yaml``, declared read-only from the model's schema, so ``--params-file`` works.
@@ -73,6 +76,7 @@ from umlm_ros.nodes.parameters import (
     declare_umlm_parameters,
 )
 from umlm_ros.nodes.throttle import WarningThrottle
+from umlm_ros.nodes.wakeups import SubscriptionBatch
 from umlm_ros.sim.objects import OBJECT_NAMES, object_shape
 from umlm_ros.sim.robot import CHASSIS_CENTRE, CHASSIS_HALF_SIZE, CHASSIS_TOP
 
@@ -88,6 +92,10 @@ MARKERS_TOPIC = "markers"
 
 WORLD_FRAME = "world"
 QOS_DEPTH = 10
+# The inputs are taken every MAX_TAKE_PERIOD_S at most (umlm_ros.nodes.wakeups); their
+# queues hold 1 s at the simulator's 100 Hz.
+MAX_TAKE_PERIOD_S = 0.1
+INPUT_QOS_DEPTH = 100
 SEED_MAX = 2**31 - 1
 
 # Marker namespaces (``ns``); ids are stable: a polyline's index in POLYLINES, a phalanx's in
@@ -208,14 +216,23 @@ class Markers(RefusedChangesLogged, Node):
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_states, qos)
-        self.create_subscription(PoseStamped, OBJECT_POSE_TOPIC, self._on_object_pose, qos)
+        # 14 topics at the simulator's rate, for an array at most marker_rate times a second:
+        # taken that often (with marker_rate 0, each arrival wakes the node and takes them).
+        self._inputs = SubscriptionBatch(
+            self, period=min(MAX_TAKE_PERIOD_S, 1.0 / rate) if rate > 0.0 else None)
+        inputs_qos = QoSProfile(depth=INPUT_QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.VOLATILE)
+        self._inputs.subscribe(JointState, JOINT_STATES_TOPIC, self._on_joint_states,
+                               inputs_qos)
+        self._inputs.subscribe(PoseStamped, OBJECT_POSE_TOPIC, self._on_object_pose,
+                               inputs_qos)
         for source, template in ((ESTIMATED_NS, ESTIMATED_WRENCH_TOPIC),
                                  (TRUE_NS, CONTACT_WRENCH_TOPIC)):
             for index, name in enumerate(WRENCH_NAMES):
-                self.create_subscription(
+                self._inputs.subscribe(
                     WrenchStamped, template.format(name=name),
-                    self._wrench_callback(source, index, template.format(name=name)), qos)
+                    self._wrench_callback(source, index, template.format(name=name)),
+                    inputs_qos)
         every = "every joint state" if not self.period_ns else f"at most {rate:g} Hz"
         self.get_logger().info(
             f"drawing the UMLM (gripper group {self.params.gripper_group!r}) and the "

@@ -13,6 +13,11 @@ simulator), so its guards and timeouts are the same whether or not the node uses
 after ``watchdog_timeout`` of pause the machine goes to FAULT (resume, then ``reset_fault``).
 A restarted simulator begins its stamps again: in FAULT after such a silence the node takes
 them as the new time (elsewhere a stamp that goes back is dropped).
+
+Inputs: a ``joint_states`` message wakes the node; the ``odom`` and ``estimated_wrench/*``
+messages that arrived before it are taken and handled first, in their order of arrival
+(:class:`~umlm_ros.nodes.wakeups.SubscriptionBatch`), so eight topics at the simulator's
+rate cost one executor wake-up per joint state.
 """
 
 from __future__ import annotations
@@ -64,6 +69,7 @@ from umlm_ros.nodes.parameters import (
     settings_parameters,
 )
 from umlm_ros.nodes.throttle import WarningThrottle
+from umlm_ros.nodes.wakeups import SubscriptionBatch, create_quiet_publisher
 
 NODE_NAME = "phase_manager"
 DEFAULT_NAMESPACE = "/umlm"
@@ -152,20 +158,23 @@ class PhaseManager(RefusedChangesLogged, Node):
         self._forces: dict[str, tuple[float, float]] = {}  # phalanx -> (N, steady time)
         self._topology = 1
 
-        self._phase_pub = self.create_publisher(String, PHASE_TOPIC, LATCHED_QOS)
-        self._topology_pub = self.create_publisher(UInt8, TOPOLOGY_TOPIC, LATCHED_QOS)
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
+        self._phase_pub = create_quiet_publisher(self, String, PHASE_TOPIC, LATCHED_QOS)
+        self._topology_pub = create_quiet_publisher(self, UInt8, TOPOLOGY_TOPIC, LATCHED_QOS)
+        self._diagnostics_pub = create_quiet_publisher(self, DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                       STATE_QOS)
-        self._motor_pub = self.create_publisher(JointState, MOTOR_COMMAND_TOPIC, STATE_QOS)
-        self._cmd_vel_pub = self.create_publisher(Twist, CMD_VEL_TOPIC, STATE_QOS)
+        self._motor_pub = create_quiet_publisher(self, JointState, MOTOR_COMMAND_TOPIC, STATE_QOS)
+        self._cmd_vel_pub = create_quiet_publisher(self, Twist, CMD_VEL_TOPIC, STATE_QOS)
         self.create_subscription(JointState, PLAN_TOPIC, self._on_plan, LATCHED_QOS)
-        self.create_subscription(JointState, JOINT_STATES_TOPIC, self._on_joint_states,
-                                 STATE_QOS)
-        self.create_subscription(Odometry, ODOM_TOPIC, self._on_odom, STATE_QOS)
+        # Eight topics at the simulator's rate: a joint state wakes the node, and the odometry
+        # and estimates that came before it are taken with it (umlm_ros.nodes.wakeups).
+        self._inputs = SubscriptionBatch(self)
+        self._inputs.subscribe(JointState, JOINT_STATES_TOPIC, self._on_joint_states,
+                               STATE_QOS)
+        self._inputs.subscribe(Odometry, ODOM_TOPIC, self._on_odom, STATE_QOS, wakes=False)
         for name in PHALANGES:
-            self.create_subscription(
+            self._inputs.subscribe(
                 WrenchStamped, ESTIMATED_WRENCH_TOPIC.format(name=name),
-                lambda msg, name=name: self._on_wrench(name, msg), STATE_QOS)
+                lambda msg, name=name: self._on_wrench(name, msg), STATE_QOS, wakes=False)
         self.create_service(Trigger, START_SERVICE, self._on_start)
         self.create_service(Trigger, RELEASE_SERVICE, self._on_release)
         self.create_service(Trigger, ABORT_SERVICE, self._on_abort)

@@ -45,6 +45,7 @@ from umlm_ros.nodes.bringup import SUITE
 from umlm_ros.nodes.conversions import plan_values, stamp_ns_of, vector_of
 from umlm_ros.nodes.force_estimator import ForceEstimator
 from umlm_ros.nodes.launching import EXECUTORS, run_nodes
+from umlm_ros.nodes.wakeups import SubscriptionBatch
 from umlm_ros.sim.objects import OBJECT_NAMES
 from umlm_ros.tools.cli import add_params_arguments
 
@@ -53,6 +54,8 @@ PHALANGES = tuple(f"{side}_{index}" for side in ("left", "right") for index in (
 LISTEN = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STATE = QoSProfile(depth=10)
+TAKE_PERIOD_S = 0.05  # the driver takes what it hears this often (steady time), s
+STATE_IN = QoSProfile(depth=100)  # 1 s of the simulator's 100 Hz: more than a take's worth
 RECORDER_CATCH_UP_S = 2.0  # longest wait for the recorder to have the last phase, s (wall)
 
 
@@ -119,13 +122,16 @@ class CycleDriver(Node):
         # The planner, and the recorder too: the target is in the bag.
         self.target_subscribers = 1 if options.no_record else 2
         self._target_pub = self.create_publisher(PoseStamped, "target_pose", STATE)
-        self.create_subscription(String, "phase", self._on_phase, LISTEN)
-        self.create_subscription(JointState, "plan", self._on_plan, LISTEN)
-        self.create_subscription(String, "planner/status", self._on_status, LISTEN)
-        self.create_subscription(PoseStamped, "sim/object_pose", self._on_object, STATE)
-        self.create_subscription(JointState, "joint_states", self._on_joints, STATE)
-        self.create_subscription(Odometry, "odom", self._on_odom, STATE)
-        self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, STATE)
+        # The state topics at the simulator's rate (the forces too, in the hold): taken every
+        # TAKE_PERIOD_S, in their order of arrival, instead of a wake-up per message.
+        self._inputs = SubscriptionBatch(self, period=TAKE_PERIOD_S)
+        self._inputs.subscribe(String, "phase", self._on_phase, LISTEN)
+        self._inputs.subscribe(JointState, "plan", self._on_plan, LISTEN)
+        self._inputs.subscribe(String, "planner/status", self._on_status, LISTEN)
+        self._inputs.subscribe(PoseStamped, "sim/object_pose", self._on_object, STATE_IN)
+        self._inputs.subscribe(JointState, "joint_states", self._on_joints, STATE_IN)
+        self._inputs.subscribe(Odometry, "odom", self._on_odom, STATE_IN)
+        self._inputs.subscribe(DiagnosticArray, "/diagnostics", self._on_diagnostics, STATE_IN)
         for name in PHALANGES:
             self.log.estimated[name], self.log.simulated[name] = [], []
         self._release_client = self.create_client(Trigger, "release")
@@ -160,12 +166,12 @@ class CycleDriver(Node):
         for the cycle.
         """
         for name in PHALANGES:
-            self.create_subscription(
+            self._inputs.subscribe(
                 WrenchStamped, f"estimated_wrench/{name}",
-                lambda msg, name=name: self._on_wrench(self.log.estimated, name, msg), STATE)
-            self.create_subscription(
+                lambda msg, name=name: self._on_wrench(self.log.estimated, name, msg), STATE_IN)
+            self._inputs.subscribe(
                 WrenchStamped, f"sim/contact_wrench/{name}",
-                lambda msg, name=name: self._on_wrench(self.log.simulated, name, msg), STATE)
+                lambda msg, name=name: self._on_wrench(self.log.simulated, name, msg), STATE_IN)
 
     def _on_plan(self, msg: JointState) -> None:
         try:
