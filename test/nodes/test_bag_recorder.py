@@ -323,11 +323,12 @@ def test_diagnostics_give_the_counts_the_rate_and_what_is_not_recorded(recording
     assert float(values(last)['rate_messages_Hz']) >= 0.0
 
 
-def test_one_callback_writes_every_message_waiting_on_every_topic(recording):
-    """The executor hands over one message per wake-up; the recorder takes the rest that wait
-    (on every topic) in the same callback, each topic in order (issue 10: composed with the
+@pytest.mark.parametrize('take_period', [0.05, 0.0])
+def test_one_take_writes_every_message_waiting_on_every_topic(recording, take_period):
+    """Every take_period (or, with 0, at the first arrival) the recorder takes every message
+    waiting on every topic in one go, each topic in order (issue 10: composed with the
     simulator, one message per wake-up lost the end of the cycle)."""
-    rec = recording(topics=['/umlm/a', '/umlm/b'])
+    rec = recording(topics=['/umlm/a', '/umlm/b'], take_period=take_period)
     first = rec.publish(String, '/umlm/a', strings('a0'))
     rec.wait_for_counts({'/umlm/a': 1})
     second = rec.publish(String, '/umlm/b', strings('b0'))
@@ -340,6 +341,8 @@ def test_one_callback_writes_every_message_waiting_on_every_topic(recording):
     while sum(rec.recorder.counts().values()) == 2:
         rec.harness.executor.spin_once(timeout_sec=0.1)
     assert rec.recorder.counts() == {'/umlm/a': 51, '/umlm/b': 31}
+    assert rec.recorder._inputs.takes <= 4  # the two first messages, then one take (or two)
+    assert (rec.recorder._inputs.period is None) == (take_period == 0.0)
     messages, _ = rec.read()
     assert [m.data for _, m in messages['/umlm/a']] == [f'a{i}' for i in range(51)]
     assert [m.data for _, m in messages['/umlm/b']] == [f'b{i}' for i in range(31)]
@@ -359,3 +362,9 @@ def test_drain_writes_what_is_still_queued_before_the_bag_closes(recording):
     messages, _ = rec.read()
     assert [m.data for _, m in messages['/umlm/a']] == [f'a{i}' for i in range(41)]
     assert rec.recorder.drain() == 0
+
+
+def test_with_sim_time_each_arrival_is_taken(recording):
+    """A message's bag time is /clock when the recorder takes it under use_sim_time, so it does
+    not wait for a take_period then."""
+    assert recording(topics=['/umlm/a'], use_sim_time=True).recorder._inputs.period is None

@@ -3,12 +3,12 @@
 rclpy's executor hands over one message per subscription per wake-up, and a wake-up costs far
 more than a message: it rebuilds its wait set in Python (every subscription, timer, service
 and QoS event handler of the node) under the GIL. ``bench/wakeups.py`` measures a node that
-hears 8 topics at 100 Hz: its executor thread spent 260 µs of CPU per message handed over
-one at a time, 159 µs without the QoS event handlers, 95 µs with one topic waking it and the
-rest taken along, and 27 µs taken by a 10 Hz timer. Composed, the nodes that hear many topics
-at the simulator's 100 Hz (``markers``: 14, ``phase_manager``: 8, the ``loading_cycle``
-driver: 19, ``bag_recorder``: every topic) spent most of the process's GIL in their executors,
-and the simulator fell below real time (docs/interfaces.md, "Wake-ups").
+hears 8 topics at 100 Hz: its executor thread spent 260–290 µs of CPU per message handed over
+one at a time, 160–190 µs without the QoS event handlers, 95–153 µs with one topic waking it
+and the rest taken along, and 27–33 µs taken by a 10 Hz timer (three runs). Composed, the
+nodes that hear many topics at the simulator's 100 Hz (``markers``: 14, ``phase_manager``: 8,
+the ``loading_cycle`` driver: 19, ``bag_recorder``: every topic) spent most of the process's
+GIL in their executors, and the simulator fell below real time (docs/interfaces.md, "Wake-ups").
 
 :class:`SubscriptionBatch` subscribes as ``Node.create_subscription`` does, with two changes:
 
