@@ -348,10 +348,12 @@ def test_one_take_writes_every_message_waiting_on_every_topic(recording, take_pe
     assert [m.data for _, m in messages['/umlm/b']] == [f'b{i}' for i in range(31)]
 
 
-def test_drain_writes_what_is_still_queued_before_the_bag_closes(recording):
+@pytest.mark.parametrize('take_period', [0.05, 1.0])
+def test_drain_writes_what_is_still_queued_before_the_bag_closes(recording, take_period):
     """On the way out (run_nodes calls it before destroy_node) the recorder spins alone and
-    writes its queues until they stay empty; a closed recorder drains nothing."""
-    rec = recording(topics=['/umlm/a'])
+    writes its queues until they stay empty, whatever its take_period; a closed recorder
+    drains nothing."""
+    rec = recording(topics=['/umlm/a'], take_period=take_period)
     publisher = rec.publish(String, '/umlm/a', strings('a0'))
     rec.wait_for_counts({'/umlm/a': 1})
     for index in range(1, 41):

@@ -15,7 +15,9 @@ with MCAP storage in Jazzy's format (metadata version 8), written with the ``ros
   transient_local if every publisher is, so a latched topic's last message is recorded too.
   Every publisher's offered QoS goes into the metadata, so ``ros2 bag play`` latches those
   topics again. Keep-last ``queue_depth`` (1000) lets the writer fall behind for a while
-  without a drop.
+  without a drop. What waits on every topic is taken and written in one go every
+  ``take_period`` (0.05 s; :class:`~umlm_ros.nodes.wakeups.SubscriptionBatch`), not at each
+  message: a wake-up of rclpy's executor costs more than writing the message.
 - **Time:** a message's bag time is its reception time: the middleware's (system time), or
   ``/clock`` when the recorder takes it with ``use_sim_time``; never before the previous
   message's.
@@ -498,6 +500,7 @@ class BagRecorder(RefusedChangesLogged, Node):
         try:
             while now < deadline and now - quiet_since < quiet:
                 executor.spin_once(timeout_sec=quiet / 4)
+                self._inputs.poll()  # not only at take_period, which may exceed ``quiet``
                 now = time.monotonic()
                 total = sum(self.counts().values())
                 if total != last:
