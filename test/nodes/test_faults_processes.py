@@ -35,7 +35,6 @@ from test_suite_processes import (  # noqa: F401 - run_suite is a fixture
 )
 
 from umlm_ros.model.phases import PhaseSettings
-from umlm_ros.nodes.conversions import stamp_ns_of
 
 pytestmark = pytest.mark.slow
 
@@ -117,7 +116,6 @@ def test_a_simulator_killed_mid_grasp_trips_the_watchdog_and_a_restarted_one_run
     suite.spin_until(lambda: suite.phases[-1] == 'FAULT', what='FAULT after the kill')
     to_fault = time.monotonic() - killed_at
     # Everything the killed simulator sent has arrived by now (reliable, and 3 s ago).
-    last_stamp = stamp_ns_of(watch.joints[-1].header.stamp)
     theta1 = [msg.position[list(msg.name).index('theta1')] for msg in watch.joints]
     suite.spin_until(lambda: any(level == DiagnosticStatus.ERROR for _, level, _, _ in
                                  watch.status), what='the FAULT on /diagnostics')
@@ -147,10 +145,13 @@ def test_a_simulator_killed_mid_grasp_trips_the_watchdog_and_a_restarted_one_run
     # A new simulator: its clock starts again; reset_fault, then a new cycle to the end.
     heard_before_restart = len(watch.joints)
     restart(suite, SIM, sim_command)
-    # Any joint state since then stamped before the killed simulator's last one is the new
-    # simulator's (its clock starts again); not just the newest, which may be past it already.
-    suite.spin_until(lambda: any(stamp_ns_of(msg.header.stamp) < last_stamp
-                                 for msg in watch.joints[heard_before_restart:]),
+    # Every joint state heard since then is the new simulator's: the killed one's all arrived
+    # before the FAULT, seconds ago. (Not told by its stamps, although its clock starts again:
+    # at real_time_factor 3 it passes the killed one's last stamp before this probe may have
+    # discovered it, and volatile joint states from before the match never arrive; a fresh
+    # clone's run failed that way. The phase manager's 'joint_states restarted' is checked
+    # at the end.)
+    suite.spin_until(lambda: len(watch.joints) > heard_before_restart,
                      what='joint_states of the new simulator')
     suite.spin_for(0.5)
     assert suite.phases[-1] == 'FAULT'

@@ -47,10 +47,11 @@ def create_quiet_publisher(node: Node, msg_type: type, topic: str,
     """Create a publisher without rclpy's default QoS event handlers.
 
     Those (incompatible QoS, incompatible type: two waitables per publisher) are rebuilt into
-    the node's wait set at every wake-up, whatever the publisher's rate: ``force_estimator``'s
-    nine publishers doubled the cost of each joint state (``bench/wakeups.py``). A subscriber
-    that asks for an incompatible QoS still says so itself (rclpy, rclcpp and the ROS tools
-    warn on the subscription's side by default); only this node's echo of it is gone.
+    the node's wait set at every wake-up, whatever the publisher's rate: with 8 subscriptions
+    and 6 publishers, the handlers (the subscriptions' with the publishers') were a third of
+    the cost of a message (``bench/wakeups.py``). A subscriber that asks for an incompatible
+    QoS still says so itself (rclpy, rclcpp and the ROS tools warn on the subscription's side
+    by default); only this node's echo of it is gone.
     """
     return node.create_publisher(
         msg_type, topic, qos,
@@ -83,7 +84,9 @@ class Taken:
 
 
 class PolledCallbackGroup(CallbackGroup):
-    """A callback group the executor never waits on: a timer takes its subscriptions' messages.
+    """A callback group the executor never waits on: its subscriptions' messages are taken.
+
+    :class:`SubscriptionBatch` takes them with a waking subscription's, or by its timer.
 
     rclpy leaves an entity out of the wait set while its group cannot execute it
     (``Executor.can_execute``); this group never can, so its subscriptions cost no wake-up.
