@@ -102,17 +102,23 @@ class Suite:
         return future.result().values
 
     def close(self):
-        outputs = []
-        for process in self.processes:
+        """SIGINT each process in turn, the last started first; return (code, output) each.
+
+        One at a time: with all five torn down at once, one process in about 60 such closes
+        hung in rclpy's node teardown (a busy wait under Node.destroy_node, py-spy) until it
+        was killed 20 s later, in hardware_sim (unchanged for days) as in phase_manager.
+        """
+        outputs = {}
+        for process in reversed(self.processes):
             if process.poll() is None:
                 process.send_signal(signal.SIGINT)
-        for process in self.processes:
             try:
                 output, _ = process.communicate(timeout=20)
             except subprocess.TimeoutExpired:
                 process.kill()
                 output, _ = process.communicate()
-            outputs.append((process.returncode, output))
+            outputs[id(process)] = (process.returncode, output)
+        outputs = [outputs[id(process)] for process in self.processes]
         self.executor.shutdown()
         self.probe.destroy_node()
         return outputs
@@ -158,6 +164,9 @@ def lifted_and_held(suite):
     """Object lifted >= 50 mm and held 2 simulated s: its height over the hold."""
     z0 = suite.poses[0].pose.position.z
     suite.spin_until(lambda: 'HOLD' in suite.phases, what='HOLD')
+    # The probe's executor may hand over the latched phase before poses that came earlier (a
+    # run took a pose 22 mm below the hold, still lifting, as the hold's first): spin on first.
+    suite.spin_for(0.3)
     held_from = suite.poses[-1].header.stamp.sec + suite.poses[-1].header.stamp.nanosec * 1e-9
 
     def stamp(msg):
