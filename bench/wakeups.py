@@ -86,28 +86,20 @@ def listen(way: str, topics: int, publishers: int, duration: float) -> dict:
 
     names = [f"topic_{index}" for index in range(topics)]
     batch = None
-    if way == "executor":
-        def counted(message: String) -> None:
+    if way in ("executor", "no event handlers"):
+        def counted(message: String) -> None:  # one message per callback, as handed over
             wakeups[0] += 1
             on_message(message)
 
+        quiet = way == "no event handlers"
+        sub_events = {"event_callbacks": SubscriptionEventCallbacks(
+            use_default_callbacks=False)} if quiet else {}
+        pub_events = {"event_callbacks": PublisherEventCallbacks(
+            use_default_callbacks=False)} if quiet else {}
         for name in names:
-            node.create_subscription(String, name, counted, DEPTH)
+            node.create_subscription(String, name, counted, DEPTH, **sub_events)
         for index in range(publishers):
-            node.create_publisher(String, f"out_{index}", 10)
-    elif way == "no event handlers":
-        def counted(message: String) -> None:
-            wakeups[0] += 1
-            on_message(message)
-
-        for name in names:
-            node.create_subscription(
-                String, name, counted, DEPTH,
-                event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
-        for index in range(publishers):
-            node.create_publisher(
-                String, f"out_{index}", 10,
-                event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+            node.create_publisher(String, f"out_{index}", 10, **pub_events)
     else:
         polled = way.startswith("batch, polled")
         batch = SubscriptionBatch(node, period=POLL_PERIOD_S if polled else None)
